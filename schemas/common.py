@@ -1,0 +1,59 @@
+"""Shared wire types: bounded, finite, strict numbers and the base models.
+
+Every number on the wire is finite (``NaN`` and ``inf`` are rejected), booleans are never accepted
+as numbers (``strict``), sizes are positive and magnitudes bounded (SPEC §10, the bounds live in
+``core.conventions``). Units: see ``core.conventions``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from core import conventions as cv
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+#: [m] a coordinate, |x| <= 1e6
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)]
+#: [m] a strictly positive length or size, <= 1e6
+Length = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_LENGTH)]
+#: [m] a non-negative length (margins, clearances), <= 1e6
+NonNegativeLength = Annotated[float, Field(allow_inf_nan=False, ge=0, le=cv.MAX_LENGTH)]
+#: [m/s] a strictly positive speed, <= 1e3
+Speed = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_SPEED)]
+#: [m/s²] a strictly positive acceleration, <= 1e4
+Acceleration = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_ACCELERATION)]
+#: [s] a strictly positive duration, <= 1e6
+Duration = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_DURATION)]
+#: [s] a non-negative time, <= 1e6
+NonNegativeDuration = Annotated[float, Field(allow_inf_nan=False, ge=0, le=cv.MAX_DURATION)]
+
+RecordingState = Literal["kept", "dropped", "failed", "disabled"]
+
+
+class RequestModel(BaseModel):
+    """Base of every request body: unknown fields are errors, numbers are strict."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class ResponseModel(BaseModel):
+    """Base of every response body."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class RecordedResponse(ResponseModel):
+    """Fields every recorded endpoint's response carries (SPEC §9)."""
+
+    recording_id: str | None = Field(
+        default=None,
+        description="Id of this request's Rerun recording (32 hex digits, equal to the "
+        "X-Recording-Id header); null when the recording was not kept.",
+    )
+    recording: RecordingState = Field(
+        default="disabled",
+        description="'kept': the .rrd will exist, complete; otherwise why not "
+        "('dropped': spool over its cap, 'failed': disk or recorder fault, 'disabled').",
+    )

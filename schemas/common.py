@@ -13,29 +13,47 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from core import conventions as cv
 
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 #: [m] a coordinate, |x| <= 1e6
-Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)]
+Coordinate = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)
+]
 #: [m] a strictly positive length or size, <= 1e6
-Length = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_LENGTH)]
+Length = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=cv.MAX_LENGTH)]
 #: [m] a non-negative length (margins, clearances), <= 1e6
-NonNegativeLength = Annotated[float, Field(allow_inf_nan=False, ge=0, le=cv.MAX_LENGTH)]
+NonNegativeLength = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=0, le=cv.MAX_LENGTH)
+]
 #: [m/s] a strictly positive speed, <= 1e3
-Speed = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_SPEED)]
+Speed = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=cv.MAX_SPEED)]
 #: [m/s²] a strictly positive acceleration, <= 1e4
-Acceleration = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_ACCELERATION)]
+Acceleration = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, gt=0, le=cv.MAX_ACCELERATION)
+]
 #: [s] a strictly positive duration, <= 1e6
-Duration = Annotated[float, Field(allow_inf_nan=False, gt=0, le=cv.MAX_DURATION)]
+Duration = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=cv.MAX_DURATION)]
 #: [s] a non-negative time, <= 1e6
-NonNegativeDuration = Annotated[float, Field(allow_inf_nan=False, ge=0, le=cv.MAX_DURATION)]
+NonNegativeDuration = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=0, le=cv.MAX_DURATION)
+]
+
+#: a strict integer (booleans and strings rejected)
+Count = Annotated[int, Field(strict=True)]
+#: a strict boolean (0/1 and strings rejected)
+Flag = Annotated[bool, Field(strict=True)]
 
 RecordingState = Literal["kept", "dropped", "failed", "disabled"]
 
 
 class RequestModel(BaseModel):
-    """Base of every request body: unknown fields are errors, numbers are strict."""
+    """Base of every request body: unknown fields are errors.
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    Not globally ``strict``: FastAPI validates parsed JSON in Python mode, where strict mode
+    would refuse JSON arrays for tuples. Strictness lives in the field types above instead
+    (``FiniteFloat``, ``Count``, ``Flag``...): booleans are never numbers, strings never numbers.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class ResponseModel(BaseModel):

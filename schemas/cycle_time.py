@@ -1,0 +1,125 @@
+"""Wire contract of ``POST /cycle-time`` (SPEC §5). Units: see ``core.conventions``."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Field
+
+from schemas.common import (
+    Acceleration,
+    Coordinate,
+    Length,
+    NonNegativeDuration,
+    RecordedResponse,
+    RequestModel,
+    ResponseModel,
+    Speed,
+)
+
+MAX_JOBS = 10_000
+
+#: [m] a point (x, z) on the rack face: x along the aisle from the I/O point, z up.
+RackPoint = Annotated[
+    tuple[Coordinate, Coordinate],
+    Field(description="[m] (x, z) on the rack face, I/O point at (0, 0)", examples=[[40.0, 12.0]]),
+]
+
+
+class Rack(RequestModel):
+    length: Length = Field(description="[m] rack face length L along the aisle (x)")
+    height: Length = Field(description="[m] rack face height H (z)")
+
+
+class AxisSpeeds(RequestModel):
+    horizontal: Speed = Field(description="[m/s] travel speed v_x along the aisle")
+    vertical: Speed = Field(description="[m/s] lift speed v_z")
+
+
+class AxisAccelerations(RequestModel):
+    horizontal: Acceleration = Field(description="[m/s²] travel acceleration a_x")
+    vertical: Acceleration = Field(description="[m/s²] lift acceleration a_z")
+
+
+class SingleJobIn(RequestModel):
+    kind: Literal["single"]
+    location: RackPoint
+
+
+class DualJobIn(RequestModel):
+    kind: Literal["dual"]
+    store: RackPoint
+    retrieve: RackPoint
+
+
+JobIn = Annotated[SingleJobIn | DualJobIn, Field(discriminator="kind")]
+
+_EXAMPLE = {
+    "rack": {"length": 100.0, "height": 30.0},
+    "max_velocity": {"horizontal": 3.0, "vertical": 1.0},
+    "max_acceleration": {"horizontal": 0.5, "vertical": 0.5},
+    "load_unload_time": 10.0,
+    "jobs": [
+        {"kind": "single", "location": [40.0, 12.0]},
+        {"kind": "dual", "store": [20.0, 20.0], "retrieve": [66.0, 6.0]},
+    ],
+}
+
+
+class CycleTimeRequest(RequestModel):
+    """A rack face, the crane's limits, and optionally concrete jobs to time."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [_EXAMPLE]})
+
+    rack: Rack
+    max_velocity: AxisSpeeds
+    max_acceleration: AxisAccelerations | None = Field(
+        default=None,
+        description="With accelerations the exact acceleration-aware model is used; "
+        "without, the paper's constant-velocity model (Bozer-White closed forms).",
+    )
+    load_unload_time: NonNegativeDuration = Field(
+        default=0.0, description="[s] T_LU, the time of one pick or one deposit"
+    )
+    jobs: list[JobIn] = Field(
+        default_factory=list,
+        max_length=MAX_JOBS,
+        description=f"Concrete cycles to time, in order (at most {MAX_JOBS}).",
+    )
+
+
+class Throughput(ResponseModel):
+    single: float = Field(description="[1/h] single-command cycles per hour")
+    dual: float = Field(description="[1/h] dual-command cycles per hour (2 operations each)")
+
+
+class Fem9851(ResponseModel):
+    single: float = Field(description="[s] FEM 9.851 single cycle, mean of I/O→P1→I/O, I/O→P2→I/O")
+    dual: float = Field(description="[s] FEM 9.851 dual cycle I/O→P1→P2→I/O")
+    p1: tuple[float, float] = Field(description="[m] P1 = (L/5, 2H/3)")
+    p2: tuple[float, float] = Field(description="[m] P2 = (2L/3, H/5)")
+
+
+class JobOut(ResponseModel):
+    index: int = Field(description="position of the job in the request")
+    kind: Literal["single", "dual"]
+    travel_time: float = Field(description="[s] the legs only")
+    cycle_time: float = Field(description="[s] legs plus 2 (single) or 4 (dual) handling times")
+
+
+class CycleTimeResponse(RecordedResponse):
+    """All times in seconds. ``t_horizontal``..``Q`` are the constant-velocity eqs 8 and 12."""
+
+    t_horizontal: float = Field(description="[s] t_X = L / v_x (eq 8)")
+    t_vertical: float = Field(description="[s] t_Z = H / v_z (eq 8)")
+    T: float = Field(description="[s] max(t_X, t_Z) (eq 12)")
+    Q: float = Field(description="[-] shape factor min(t_X/t_Z, t_Z/t_X) (eq 12)")
+    expected_one_way: float = Field(description="[s] E, I/O → random location")
+    single_command: float = Field(description="[s] 2E + 2 T_LU")
+    dual_command: float = Field(description="[s] 2E + E(TB) + 4 T_LU")
+    travel_between: float = Field(description="[s] E(TB) between two random locations")
+    throughput_per_hour: Throughput
+    fem_9851: Fem9851
+    model: Literal["constant-velocity", "acceleration-aware"]
+    jobs: list[JobOut]
+    jobs_total_time: float = Field(description="[s] sum of the jobs' cycle times")

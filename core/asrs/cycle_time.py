@@ -53,6 +53,7 @@ import numpy as np
 
 from core import conventions as cv
 from core.errors import InvalidInput
+from core.motion.trapezoid import acceleration_terms, time_optimal, velocity_terms
 
 # 5-point Gauss-Legendre integrates polynomials of degree <= 9 exactly on each piece.
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(5)
@@ -83,20 +84,16 @@ class AxisTravel:
     def constant_velocity(self) -> bool:
         return math.isinf(self.max_acceleration)
 
-    @property
-    def triangle_limit(self) -> float:
-        """[m] distance below which the profile never reaches ``max_velocity`` (v²/a)."""
-        return 0.0 if self.constant_velocity else self.max_velocity**2 / self.max_acceleration
-
     def time(self, distance: np.ndarray | float) -> np.ndarray:
-        """[s] time-optimal rest-to-rest travel time over ``distance`` [m] (any sign)."""
+        """[s] time-optimal rest-to-rest travel time over ``distance`` [m] (any sign).
+
+        The ``/plan`` profile with ``n*`` (``core.motion.trapezoid.time_optimal``).
+        """
         d = np.abs(np.asarray(distance, dtype=float))
         v, a = self.max_velocity, self.max_acceleration
         if self.constant_velocity:
             return d / v
-        trapezoid = d / v + v / a
-        triangle = 2.0 * np.sqrt(d / a)
-        return np.where(d >= self.triangle_limit, trapezoid, triangle)
+        return time_optimal(velocity_terms(d, v), acceleration_terms(d, a))[1]
 
     def distance_within(self, t: np.ndarray) -> np.ndarray:
         """[m] the longest distance covered in time ``t`` [s] (the inverse of ``time``)."""

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import ConfigDict, Field
+from pydantic import ConfigDict, Field, model_validator
 
 from schemas.common import (
     Acceleration,
     Coordinate,
+    Flag,
     Length,
     NonNegativeDuration,
     RecordedResponse,
@@ -16,6 +17,7 @@ from schemas.common import (
     ResponseModel,
     Speed,
 )
+from schemas.warehouse import Location, RackFace
 
 MAX_JOBS = 10_000
 
@@ -41,15 +43,19 @@ class AxisAccelerations(RequestModel):
     vertical: Acceleration = Field(description="[m/s²] lift acceleration a_z")
 
 
+#: a point on the rack face, or (with ``warehouse: true``) a location of the configured warehouse
+JobPoint = RackPoint | Location
+
+
 class SingleJobIn(RequestModel):
     kind: Literal["single"]
-    location: RackPoint
+    location: JobPoint
 
 
 class DualJobIn(RequestModel):
     kind: Literal["dual"]
-    store: RackPoint
-    retrieve: RackPoint
+    store: JobPoint
+    retrieve: JobPoint
 
 
 JobIn = Annotated[SingleJobIn | DualJobIn, Field(discriminator="kind")]
@@ -66,26 +72,65 @@ _EXAMPLE = {
 }
 
 
+_WAREHOUSE_EXAMPLE = {
+    "warehouse": True,
+    "jobs": [
+        {"kind": "single", "location": {"bay": 12, "level": 5, "side": "left"}},
+        {
+            "kind": "dual",
+            "store": {"bay": 3, "level": 1, "side": "right"},
+            "retrieve": {"bay": 17, "level": 6, "side": "left"},
+        },
+    ],
+}
+
+
 class CycleTimeRequest(RequestModel):
-    """A rack face, the crane's limits, and optionally concrete jobs to time."""
+    """A rack face and the crane's limits (or ``warehouse: true``), and optionally jobs to time."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [_EXAMPLE]})
+    model_config = ConfigDict(json_schema_extra={"examples": [_EXAMPLE, _WAREHOUSE_EXAMPLE]})
 
-    rack: Rack
-    max_velocity: AxisSpeeds
+    rack: Rack | None = Field(default=None, description="Required unless warehouse is true.")
+    max_velocity: AxisSpeeds | None = Field(
+        default=None, description="Required unless warehouse is true."
+    )
     max_acceleration: AxisAccelerations | None = Field(
         default=None,
         description="With accelerations the exact acceleration-aware model is used; "
         "without, the paper's constant-velocity model (Bozer-White closed forms).",
     )
-    load_unload_time: NonNegativeDuration = Field(
-        default=0.0, description="[s] T_LU, the time of one pick or one deposit"
+    load_unload_time: NonNegativeDuration | None = Field(
+        default=None,
+        description="[s] T_LU, the time of one pick or one deposit; default 0, or the "
+        "configured crane's with warehouse: true.",
+    )
+    warehouse: Flag = Field(
+        default=False,
+        description="Use the configured warehouse's rack face and crane limits (GET /warehouse);"
+        " jobs may then name locations as {bay, level, side}.",
     )
     jobs: list[JobIn] = Field(
         default_factory=list,
         max_length=MAX_JOBS,
         description=f"Concrete cycles to time, in order (at most {MAX_JOBS}).",
     )
+
+    @model_validator(mode="after")
+    def _rack_or_warehouse(self) -> CycleTimeRequest:
+        given = [f for f in ("rack", "max_velocity", "max_acceleration") if getattr(self, f)]
+        if self.warehouse and given:
+            raise ValueError(
+                f"warehouse: true takes the rack and the crane limits from the configured "
+                f"warehouse; do not also give {', '.join(given)}"
+            )
+        if not self.warehouse:
+            missing = [f for f in ("rack", "max_velocity") if getattr(self, f) is None]
+            if missing:
+                raise ValueError(
+                    f"give rack and max_velocity (missing: {', '.join(missing)}), "
+                    f"or warehouse: true"
+                )
+        return self
 
 
 class Throughput(ResponseModel):
@@ -105,11 +150,16 @@ class JobOut(ResponseModel):
     kind: Literal["single", "dual"]
     travel_time: float = Field(description="[s] the legs only")
     cycle_time: float = Field(description="[s] legs plus 2 (single) or 4 (dual) handling times")
+    path: list[tuple[float, float]] = Field(
+        description="[m] the (x, z) waypoints of the cycle, from the I/O point back to it"
+    )
 
 
 class CycleTimeResponse(RecordedResponse):
     """All times in seconds. ``t_horizontal``..``Q`` are the constant-velocity eqs 8 and 12."""
 
+    rack: RackFace = Field(description="[m] the rack face used (the configured one with warehouse)")
+    load_unload_time: float = Field(description="[s] the T_LU used")
     t_horizontal: float = Field(description="[s] t_X = L / v_x (eq 8)")
     t_vertical: float = Field(description="[s] t_Z = H / v_z (eq 8)")
     T: float = Field(description="[s] max(t_X, t_Z) (eq 12)")

@@ -24,8 +24,9 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.errors import error_body, install_error_handlers
 from service.recorder import Recorder
-from service.routes import cycle_time, distance, plan, recordings
+from service.routes import cycle_time, distance, plan, recordings, warehouse
 from service.settings import Settings
+from service.warehouse import describe, load_warehouse
 
 log = logging.getLogger("asrs_motion")
 
@@ -204,6 +205,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.warmup = Warmup(settings.warmup)
+    app.state.warehouse = load_warehouse(settings.warehouse_file)
+    app.state.warehouse_description = describe(app.state.warehouse)
     try:
         from service.metrics import Metrics
     except ImportError:  # pragma: no cover - metrics module lands with the recorder
@@ -217,7 +220,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestContext, settings=settings, state=app.state)
     app.mount("/static/docs", StaticFiles(directory=_DOCS_ASSETS), name="docs-assets")
 
-    for module in (cycle_time, plan, distance, recordings):
+    for module in (cycle_time, plan, distance, warehouse, recordings):
         app.include_router(module.router)
 
     @app.get("/docs", include_in_schema=False)

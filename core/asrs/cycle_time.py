@@ -45,6 +45,7 @@ Units and frames: see ``core.conventions`` (rack face in the x-z plane, SI units
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -126,11 +127,15 @@ class DualJob:
 
 @dataclass(frozen=True)
 class JobTime:
-    """[s] ``travel_time`` is the legs only; ``cycle_time`` adds 2 or 4 handling times."""
+    """[s] ``travel_time`` is the legs only; ``cycle_time`` adds 2 or 4 handling times.
+
+    ``path`` is the cycle's (x, z) waypoints [m], from the I/O point back to it.
+    """
 
     kind: str
     travel_time: float
     cycle_time: float
+    path: tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
@@ -269,17 +274,14 @@ def job_times(
     for i, job in enumerate(jobs):
         if isinstance(job, SingleJob):
             _check_location(job.location, length, height, ("jobs", i, "location"))
-            travel = leg_time(io, job.location, horizontal, vertical) * 2.0
-            out.append(JobTime("single", travel, travel + 2.0 * load_unload_time))
+            kind, stops, handling = "single", (job.location,), 2.0
         else:
             _check_location(job.store, length, height, ("jobs", i, "store"))
             _check_location(job.retrieve, length, height, ("jobs", i, "retrieve"))
-            travel = (
-                leg_time(io, job.store, horizontal, vertical)
-                + leg_time(job.store, job.retrieve, horizontal, vertical)
-                + leg_time(job.retrieve, io, horizontal, vertical)
-            )
-            out.append(JobTime("dual", travel, travel + 4.0 * load_unload_time))
+            kind, stops, handling = "dual", (job.store, job.retrieve), 4.0
+        path = (io, *(tuple(map(float, p)) for p in stops), io)
+        travel = sum(leg_time(p, q, horizontal, vertical) for p, q in itertools.pairwise(path))
+        out.append(JobTime(kind, travel, travel + handling * load_unload_time, path))
     return tuple(out)
 
 

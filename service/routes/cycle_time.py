@@ -7,6 +7,8 @@ import math
 from fastapi import APIRouter, Request, Response
 
 from core.asrs import AxisTravel, DualJob, SingleJob, cycle_times
+from core.asrs.warehouse import Warehouse
+from core.errors import InvalidInput
 from schemas.cycle_time import (
     CycleTimeRequest,
     CycleTimeResponse,
@@ -15,9 +17,39 @@ from schemas.cycle_time import (
     SingleJobIn,
     Throughput,
 )
+from schemas.warehouse import Location, RackFace
 from service.deps import RecorderDep, record_and_respond
 
 router = APIRouter(tags=["cycle-time"])
+
+
+def _point(p, warehouse: Warehouse | None, loc: tuple) -> tuple[float, float]:
+    """A job point on the rack face (x, z) [m]: given, or a warehouse location's."""
+    if not isinstance(p, Location):
+        return p
+    if warehouse is None:
+        raise InvalidInput(
+            "a location given as {bay, level, side} needs warehouse: true; "
+            "otherwise give [x, z] in metres",
+            loc=loc,
+        )
+    x, z, _ = warehouse.location(p.bay, p.level, p.side, loc=loc)
+    return (x, z)
+
+
+def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob | DualJob]:
+    jobs: list[SingleJob | DualJob] = []
+    for i, j in enumerate(body.jobs):
+        if isinstance(j, SingleJobIn):
+            jobs.append(SingleJob(_point(j.location, warehouse, ("jobs", i, "location"))))
+        else:
+            jobs.append(
+                DualJob(
+                    _point(j.store, warehouse, ("jobs", i, "store")),
+                    _point(j.retrieve, warehouse, ("jobs", i, "retrieve")),
+                )
+            )
+    return jobs
 
 
 @router.post("/cycle-time", response_model=CycleTimeResponse)
@@ -25,19 +57,28 @@ def cycle_time(
     body: CycleTimeRequest, request: Request, response: Response, recorder: RecorderDep
 ) -> CycleTimeResponse:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
-    acc = body.max_acceleration
+    if body.warehouse:
+        w: Warehouse | None = request.app.state.warehouse
+        length, height = w.length, w.height
+        horizontal, vertical = w.crane.travel.travel(), w.crane.lift.travel()
+        tlu = w.crane.load_unload_time if body.load_unload_time is None else body.load_unload_time
+    else:
+        w, acc = None, body.max_acceleration
+        length, height = body.rack.length, body.rack.height
+        horizontal = AxisTravel(body.max_velocity.horizontal, acc.horizontal if acc else math.inf)
+        vertical = AxisTravel(body.max_velocity.vertical, acc.vertical if acc else math.inf)
+        tlu = body.load_unload_time or 0.0
     result = cycle_times(
-        length=body.rack.length,
-        height=body.rack.height,
-        horizontal=AxisTravel(body.max_velocity.horizontal, acc.horizontal if acc else math.inf),
-        vertical=AxisTravel(body.max_velocity.vertical, acc.vertical if acc else math.inf),
-        load_unload_time=body.load_unload_time,
-        jobs=[
-            SingleJob(j.location) if isinstance(j, SingleJobIn) else DualJob(j.store, j.retrieve)
-            for j in body.jobs
-        ],
+        length=length,
+        height=height,
+        horizontal=horizontal,
+        vertical=vertical,
+        load_unload_time=tlu,
+        jobs=_jobs(body, w),
     )
     out = CycleTimeResponse(
+        rack=RackFace(length=length, height=height),
+        load_unload_time=tlu,
         t_horizontal=result.t_horizontal,
         t_vertical=result.t_vertical,
         T=result.T,
@@ -57,7 +98,13 @@ def cycle_time(
         ),
         model=result.model,
         jobs=[
-            JobOut(index=i, kind=j.kind, travel_time=j.travel_time, cycle_time=j.cycle_time)
+            JobOut(
+                index=i,
+                kind=j.kind,
+                travel_time=j.travel_time,
+                cycle_time=j.cycle_time,
+                path=list(j.path),
+            )
             for i, j in enumerate(result.jobs)
         ],
         jobs_total_time=result.jobs_total_time,

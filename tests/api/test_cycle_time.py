@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 
 from schemas.cycle_time import CycleTimeResponse
@@ -28,6 +29,8 @@ def test_constant_velocity_golden_values(client):
     body = r.json()
     expected = set(CycleTimeResponse.model_fields)
     assert set(body) == expected
+    assert body["rack"] == {"length": 100.0, "height": 30.0}
+    assert body["load_unload_time"] == 0.0
     assert body["model"] == "constant-velocity"
     assert body["Q"] == pytest.approx(0.9)
     assert body["T"] == pytest.approx(100 / 3)
@@ -148,7 +151,8 @@ def test_unknown_and_missing_fields(client):
     r = post(client, {**BASE, "rack_length": 3})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "rack_length"]
     r = post(client, {"rack": BASE["rack"]})
-    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "max_velocity"]
+    assert r.status_code == 422
+    assert "max_velocity" in r.json()["detail"][0]["msg"]
 
 
 @pytest.mark.parametrize("text", ["{bad", "", "[]", "null", '"x"', "3"])
@@ -156,3 +160,89 @@ def test_malformed_json_and_wrong_top_level(client, text):
     r = post_raw(client, text)
     assert r.status_code == 422, r.text
     assert r.json()["detail"][0]["msg"]
+
+
+def test_job_paths_go_from_io_and_back(client):
+    body = {**BASE, "jobs": [{"kind": "dual", "store": [20, 20], "retrieve": [66, 6]}]}
+    (job,) = post(client, body).json()["jobs"]
+    assert job["path"] == [[0.0, 0.0], [20.0, 20.0], [66.0, 6.0], [0.0, 0.0]]
+
+
+def test_warehouse_uses_the_configured_rack_crane_and_locations(client):
+    wh = client.get("/warehouse").json()
+    cfg = wh["config"]
+    r = post(
+        client,
+        {
+            "warehouse": True,
+            "jobs": [{"kind": "single", "location": {"bay": 12, "level": 5, "side": "left"}}],
+        },
+    )
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["rack"] == {
+        "length": cfg["bays"] * cfg["bay_width"],
+        "height": cfg["levels"] * cfg["level_height"],
+    }
+    assert out["load_unload_time"] == cfg["crane"]["load_unload_time"]
+    assert out["model"] == "acceleration-aware"
+    # the same question asked with explicit numbers gives the same answer
+    crane = cfg["crane"]
+    x, z = (12 + 0.5) * cfg["bay_width"], 5 * cfg["level_height"]
+    explicit = post(
+        client,
+        {
+            "rack": out["rack"],
+            "max_velocity": {
+                "horizontal": crane["travel"]["max_velocity"],
+                "vertical": crane["lift"]["max_velocity"],
+            },
+            "max_acceleration": {
+                "horizontal": crane["travel"]["max_acceleration"],
+                "vertical": crane["lift"]["max_acceleration"],
+            },
+            "load_unload_time": crane["load_unload_time"],
+            "jobs": [{"kind": "single", "location": [x, z]}],
+        },
+    ).json()
+    for key in ("single_command", "dual_command", "jobs_total_time"):
+        assert out[key] == pytest.approx(explicit[key], rel=1e-12)
+    assert np.allclose(out["jobs"][0]["path"], explicit["jobs"][0]["path"])
+
+
+@pytest.mark.parametrize(
+    "body, loc, words",
+    [
+        (
+            {"warehouse": True, "jobs": [{"kind": "single", "location": {"bay": 99, "level": 0}}]},
+            ["body", "jobs", 0, "location", "bay"],
+            "bay = 99",
+        ),
+        (
+            {
+                "warehouse": True,
+                "jobs": [
+                    {
+                        "kind": "dual",
+                        "store": {"bay": 1, "level": 1},
+                        "retrieve": {"bay": 1, "level": 40},
+                    }
+                ],
+            },
+            ["body", "jobs", 0, "retrieve", "level"],
+            "level = 40",
+        ),
+        (
+            {**BASE, "jobs": [{"kind": "single", "location": {"bay": 1, "level": 1}}]},
+            ["body", "jobs", 0, "location"],
+            "warehouse: true",
+        ),
+        ({**BASE, "warehouse": True}, ["body"], "do not also give rack, max_velocity"),
+    ],
+)
+def test_warehouse_errors(client, body, loc, words):
+    r = post(client, body)
+    assert r.status_code == 422, r.text
+    (err,) = r.json()["detail"]
+    assert err["loc"] == loc
+    assert words in err["msg"]

@@ -1,0 +1,38 @@
+"""Fuzz every operation of the OpenAPI schema: no input, valid or not, may produce a 500.
+
+schemathesis generates bodies from the schema itself (positive cases) and bodies that break it
+(negative cases: wrong types, out-of-range numbers, missing fields); every response must be
+below 500 and conform to the documented responses.
+"""
+
+from __future__ import annotations
+
+import tempfile
+
+import pytest
+import schemathesis
+from hypothesis import HealthCheck, settings
+from schemathesis.checks import (
+    negative_data_rejection,
+    not_a_server_error,
+    response_schema_conformance,
+)
+
+from service.app import create_app
+from service.settings import Settings
+
+_app = create_app(
+    Settings(
+        recordings_dir=tempfile.mkdtemp(prefix="asrs-fuzz-"), recording_enabled=False, warmup=False
+    )
+)
+schema = schemathesis.openapi.from_asgi("/openapi.json", _app)
+
+
+@pytest.mark.slow
+@schema.parametrize()
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+def test_no_server_errors(case):
+    case.call_and_validate(
+        checks=[not_a_server_error, response_schema_conformance, negative_data_rejection]
+    )

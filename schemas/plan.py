@@ -1,0 +1,196 @@
+"""Wire contract of ``POST /plan`` (SPEC §4, seed §4). Units: see ``core.conventions``.
+
+The schema checks each field alone (types, finiteness, bounds, list lengths); the rules that tie
+fields together (which fields make a mode, equal axis counts, at most one sampling option, the
+sample budget) are checked by ``core.motion.planner`` and come back as the same 422 shape with
+``type`` ``invalid_input`` or ``infeasible``.
+
+Warehouse hook (SPEC §8, a later issue): ``from_location``/``to_location`` (``{bay, level,
+side}``) will be accepted instead of ``current_position``/``target_position``, and ``clearance``
+(bool) will ask for the rack check along the trajectory. They are deliberately absent here, so a
+request that sends them today gets a clear 422 (extra fields are refused); adding them means
+making the two position fields optional with a model validator requiring one addressing or the
+other, and resolving locations to positions in ``service/routes/plan.py``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Field
+
+from core import conventions as cv
+from schemas.common import (
+    Acceleration,
+    Coordinate,
+    Duration,
+    NonNegativeDuration,
+    RecordedResponse,
+    RequestModel,
+    ResponseModel,
+    Speed,
+)
+
+#: Most entries of ``compare_n`` (the paper's family is 2..10).
+MAX_COMPARE_N = 100
+
+#: [-] number of periods of the n-period profile, 2 <= n <= 1e6 (any real number)
+Periods = Annotated[float, Field(allow_inf_nan=False, ge=2.0, le=cv.MAX_PERIODS)]
+
+AxisList = Annotated[list[Coordinate], Field(min_length=1, max_length=cv.MAX_AXES)]
+
+_PAPER = {
+    "current_position": [0.0, 0.0],
+    "target_position": [10.0, 4.0],
+    "duration": 8.0,
+    "n": 3.0,
+    "samples": 11,
+}
+_MIN_TIME = {
+    "current_position": [0.0, 0.0, 0.0],
+    "target_position": [40.0, 12.0, 1.2],
+    "max_velocity": [3.0, 1.0, 0.5],
+    "max_acceleration": [0.5, 0.5, 0.5],
+    "synchronization": "time",
+    "sample_period": 0.5,
+}
+_FAMILY = {
+    "current_position": [0.0],
+    "target_position": [1.0],
+    "duration": 1.0,
+    "n": 2.0,
+    "compare_n": [2, 3, 4, 5, 6, 7, 8, 9, 10],
+}
+
+
+class PlanRequest(RequestModel):
+    """A rest-to-rest move of 1 to 16 axes with the n-period trapezoid.
+
+    Modes: ``duration`` + ``n`` (the paper's; limits, if given, are checked), or
+    ``max_velocity`` + ``max_acceleration`` (minimum time; optionally with ``n``, or with
+    ``duration`` to stretch the move to exactly that long). Sampling: at most one of
+    ``samples``, ``sample_period``, ``at_times`` (default 101 samples), at most 1,000,000
+    sample-axis values.
+    """
+
+    model_config = ConfigDict(json_schema_extra={"examples": [_PAPER, _MIN_TIME, _FAMILY]})
+
+    current_position: AxisList = Field(
+        description="[m] (or [rad]) start position per axis, 1 to 16 axes; for a stacker crane "
+        "[x travel, z lift, y fork]"
+    )
+    target_position: AxisList = Field(
+        description="[m] (or [rad]) goal position per axis, as many as current_position"
+    )
+    duration: Duration | None = Field(
+        default=None,
+        description="[s] with n: the paper's mode (every axis takes this long); with "
+        "max_velocity + max_acceleration: stretch the move to exactly this long, n chosen "
+        "within the limits (the smallest feasible n)",
+    )
+    n: Periods | None = Field(
+        default=None,
+        description="[-] number of periods, real, 2 <= n <= 1e6: acceleration for duration/n, "
+        "cruise for (n-2)/n of it, deceleration for duration/n. n = 2 is the triangle, n = 3 "
+        "the 1/3-blend trapezoid. With limits and no duration: minimum time for this n",
+    )
+    max_velocity: (
+        Speed | Annotated[list[Speed], Field(min_length=1, max_length=cv.MAX_AXES)] | None
+    ) = Field(
+        default=None,
+        description="[m/s] velocity limit, one number for all axes or one per axis",
+    )
+    max_acceleration: (
+        Acceleration
+        | Annotated[list[Acceleration], Field(min_length=1, max_length=cv.MAX_AXES)]
+        | None
+    ) = Field(
+        default=None,
+        description="[m/s²] acceleration limit, one number for all axes or one per axis",
+    )
+    synchronization: Literal["phase", "time", "none"] = Field(
+        default="phase",
+        description="'phase': one n and duration for all axes, a straight line in axis space "
+        "(the paper's Fig 13); 'time': all axes arrive together at the smallest common "
+        "duration, each with its own n; 'none': each axis its own minimum time. A given n "
+        "fixes n for every axis ('time' then equals 'phase')",
+    )
+    samples: Annotated[int, Field(ge=2, le=cv.MAX_SAMPLE_VALUES)] | None = Field(
+        default=None,
+        description="number of evenly spaced samples from 0 to duration, endpoints included "
+        "(default 101 when no sampling option is given)",
+    )
+    sample_period: Duration | None = Field(
+        default=None,
+        description="[s] sample every sample_period from 0; the arrival time is added when "
+        "it is not on the grid",
+    )
+    at_times: (
+        Annotated[list[NonNegativeDuration], Field(min_length=1, max_length=cv.MAX_SAMPLE_VALUES)]
+        | None
+    ) = Field(
+        default=None,
+        description="[s] explicit sample times >= 0, kept in the order given; past an axis's "
+        "arrival it holds its target",
+    )
+    compare_n: Annotated[list[Periods], Field(min_length=1, max_length=MAX_COMPARE_N)] | None = (
+        Field(
+            default=None,
+            description="[-] n values to compare (e.g. 2..10, the paper's Figs 10-12): with "
+            "duration, the same duration for each n; in minimum-time modes, the minimum time "
+            "for each n",
+        )
+    )
+
+
+class PlanSamples(ResponseModel):
+    """The sampled trajectory; ``position``/``velocity``/``acceleration`` are axis-major."""
+
+    time: list[float] = Field(description="[s] sample times")
+    position: list[list[float]] = Field(description="[m] position[axis][k]")
+    velocity: list[list[float]] = Field(description="[m/s] velocity[axis][k]")
+    acceleration: list[list[float]] = Field(
+        description="[m/s²] acceleration[axis][k]; at a phase boundary the value of the phase "
+        "that starts there, -a at the arrival itself, 0 afterwards"
+    )
+
+
+class PlanAlternative(ResponseModel):
+    """One member of the ``compare_n`` family."""
+
+    n: float = Field(description="[-] number of periods")
+    duration: float = Field(description="[s] when the last axis arrives")
+    axis_durations: list[float] = Field(description="[s] arrival time per axis")
+    peak_velocity: list[float] = Field(description="[m/s] signed cruise velocity per axis")
+    peak_acceleration: list[float] = Field(
+        description="[m/s²] signed acceleration of the first period per axis"
+    )
+    within_limits: bool = Field(
+        description="false when a given max_velocity or max_acceleration is exceeded"
+    )
+
+
+class PlanResponse(RecordedResponse):
+    """The planned move: timing per axis, peaks, samples, and the ``compare_n`` family."""
+
+    mode: Literal["duration", "minimum_time", "stretch"] = Field(
+        description="'duration': the paper's mode (duration + n); 'minimum_time': the fastest "
+        "move within the limits; 'stretch': exactly the requested duration within the limits"
+    )
+    synchronization: Literal["phase", "time", "none"]
+    duration: float = Field(description="[s] when the last axis arrives")
+    axis_durations: list[float] = Field(description="[s] arrival time per axis")
+    n: list[float] = Field(description="[-] number of periods per axis")
+    phase_times: list[tuple[float, float]] = Field(
+        description="[s] per axis [t1, t2] = [tf/n, (n-1)·tf/n]: end of acceleration, start "
+        "of deceleration"
+    )
+    peak_velocity: list[float] = Field(description="[m/s] signed cruise velocity per axis")
+    peak_acceleration: list[float] = Field(
+        description="[m/s²] signed acceleration of the first period per axis (the last "
+        "period has the opposite sign)"
+    )
+    samples: PlanSamples
+    alternatives: list[PlanAlternative] | None = Field(
+        default=None, description="the compare_n family, in the order asked; null if not asked"
+    )

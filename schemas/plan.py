@@ -35,7 +35,7 @@ from schemas.common import (
 MAX_COMPARE_N = 100
 
 #: [-] number of periods of the n-period profile, 2 <= n <= 1e6 (any real number)
-Periods = Annotated[float, Field(allow_inf_nan=False, ge=2.0, le=cv.MAX_PERIODS)]
+Periods = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=2.0, le=cv.MAX_PERIODS)]
 
 AxisList = Annotated[list[Coordinate], Field(min_length=1, max_length=cv.MAX_AXES)]
 
@@ -115,7 +115,7 @@ class PlanRequest(RequestModel):
         "duration, each with its own n; 'none': each axis its own minimum time. A given n "
         "fixes n for every axis ('time' then equals 'phase')",
     )
-    samples: Annotated[int, Field(ge=2, le=cv.MAX_SAMPLE_VALUES)] | None = Field(
+    samples: Annotated[int, Field(strict=True, ge=2, le=cv.MAX_SAMPLE_VALUES)] | None = Field(
         default=None,
         description="number of evenly spaced samples from 0 to duration, endpoints included "
         "(default 101 when no sampling option is given)",

@@ -611,7 +611,7 @@ def plan_trapezoid(
         times = sample_times(
             total, m, samples=samples, sample_period=sample_period, at_times=at_times
         )
-        position, velocity, acceleration = tz.evaluate(c, d, tf, n_axes, times)
+        position, velocity, acceleration = tz.evaluate(c, g, tf, n_axes, times)
         alternatives = tuple(
             _alternative(mode, synchronization, d, limits, duration, float(value))
             for value in family

@@ -22,9 +22,9 @@ stays put). The acceleration is taken right-continuous at ``t1`` and ``t2`` (at 
 boundary it is the value of the phase that starts there) and equal to eq 35 at ``tf`` itself.
 
 Evaluation is branchless: with ``tc = clip(t, 0, tf)``, ``u = min(tc, t1)`` and
-``w = max(tc - t2, 0)``::
+``w = max(t1 - (tf - tc), 0)`` (the time spent accelerating and decelerating)::
 
-    velocity = a·(u - w)
+    velocity = a·min(u, tf - tc)
     position = current + a·(u²/2 + t1·max(tc - t1, 0) - w²/2)
 
 which is eqs 24/28/32 and 17/19/22 in one expression, vectorised over axes and times.
@@ -120,7 +120,7 @@ def phase_times(duration: ArrayLike, n: ArrayLike) -> FloatArray:
 
 def evaluate(
     current: ArrayLike,
-    displacement: ArrayLike,
+    target: ArrayLike,
     duration: ArrayLike,
     n: ArrayLike,
     times: ArrayLike,
@@ -131,8 +131,8 @@ def evaluate(
     ----------
     current : array_like, shape (m,), [m]
         Start position per axis.
-    displacement : array_like, shape (m,), [m]
-        ``D = target - current`` per axis, any sign, 0 allowed.
+    target : array_like, shape (m,), [m]
+        Goal position per axis; ``D = target - current`` may have any sign or be 0.
     duration : array_like, shape (m,), [s]
         ``tf`` per axis; 0 only for an axis with ``D = 0``.
     n : array_like, shape (m,)
@@ -143,11 +143,12 @@ def evaluate(
     Returns
     -------
     position, velocity, acceleration : ndarray, shape (m, k)
-        [m], [m/s], [m/s²], axis-major. Past ``tf`` the position equals
-        ``current + displacement`` exactly.
+        [m], [m/s], [m/s²], axis-major. From ``tf`` on, the position equals ``target``
+        exactly and the velocity is 0.
     """
     c = _f(current).reshape(-1, 1)
-    d = _f(displacement).reshape(-1, 1)
+    g = _f(target).reshape(-1, 1)
+    d = g - c
     tf = _f(duration).reshape(-1, 1)
     nn = _f(n).reshape(-1, 1)
     t = _f(times).reshape(1, -1)
@@ -156,29 +157,31 @@ def evaluate(
     t2 = tf - t1
 
     tc = np.minimum(t, tf)  # times are >= 0, so this is clip(t, 0, tf)
-    u = np.minimum(tc, t1)
-    w = np.subtract(tc, t2)
-    np.maximum(w, 0.0, out=w)
+    u = np.minimum(tc, t1)  # time spent accelerating
+    left = np.subtract(tf, tc)  # time to arrival
 
-    velocity = np.subtract(u, w)
+    # velocity = a·min(tc, t1, tf - tc): a·t, then a·t1, then a·(tf - t) (eqs 17, 19, 22); the
+    # last form makes the velocity exactly 0 at and after the arrival.
+    velocity = np.minimum(u, left)
     velocity *= a
     velocity += 0.0  # turns the -0.0 of a negative move at rest into 0.0 on the wire
 
-    # position = c + a·(u²/2 + t1·max(tc - t1, 0) - w²/2), built in place to keep it to a
-    # handful of passes over memory.
-    cruise = np.subtract(tc, t1)
-    np.maximum(cruise, 0.0, out=cruise)
-    cruise *= t1
+    # position = c + a·(u²/2 + t1·max(tc - t1, 0) - w²/2) with w = max(t1 - (tf - tc), 0), the
+    # time spent decelerating (eqs 24, 28, 32), built in place in a handful of passes.
+    w = np.subtract(t1, left, out=left)
+    np.maximum(w, 0.0, out=w)
+    position = np.subtract(tc, t1, out=tc)
+    np.maximum(position, 0.0, out=position)
+    position *= t1
     u *= u
     u *= 0.5
-    cruise += u
+    position += u
     w *= w
     w *= 0.5
-    cruise -= w
-    cruise *= a
-    cruise += c
-    position = cruise
-    np.copyto(position, c + d, where=tc >= tf)
+    position -= w
+    position *= a
+    position += c
+    np.copyto(position, g, where=t >= tf)
 
     # +a before t1, -a from t2 to tf inclusive, 0 elsewhere: a·([t < t1] - [t2 <= t <= tf]).
     sign = (t < t1).astype(np.float64)

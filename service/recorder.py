@@ -1,32 +1,871 @@
-"""Placeholder recorder: replaced by the durable spool + single writer (issue 5)."""
+"""The durable recorder: a spool the request path appends to, and one writer that owns Rerun.
+
+How a recording travels (SPEC §9, NOTES.md "durable recorder"):
+
+1. **Request thread** (:meth:`Recorder.submit`): the request and response, as JSON, become one
+   line appended to the active spool segment ``<recordings_dir>/.spool/<seq>.jsonl`` and
+   ``fdatasync``-ed (concurrent requests share one sync: group commit). Only then does the
+   response say ``"kept"``: from that moment the entry survives a SIGKILL. Nothing here touches
+   Rerun. Past ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer
+   gives ``"failed"``. Each outcome has a counter; the request itself never fails.
+2. **Writer thread** (the only code that calls Rerun, through :func:`service.recording.render`):
+   reads the entry back from the spool, renders it, writes ``.<id>.rrd.tmp`` in the day
+   directory, fsyncs, renames it to ``<YYYY-MM-DD UTC>/<id>.rrd``, and appends a line to that
+   day's ``index.jsonl`` (endpoint and creation time, for ``GET /recordings``).
+3. **Compaction**: when every entry of a spool segment is rendered, the touched directories and
+   indexes are fsynced and the segment is emptied (the active one is truncated, older ones
+   deleted), so the spool stays near zero bytes whenever the writer keeps up.
+4. **Recovery** (:meth:`Recorder.start`): stale temporary files are removed, the day
+   directories are scanned into the catalog, and every spool entry without a finished ``.rrd``
+   is queued again. A torn last line (a SIGKILL mid-append) does not parse and is skipped; such
+   an entry was never acknowledged. New entries always go to a new segment.
+5. **Faults**: a disk error while writing keeps the entry and retries with back-off (the spool
+   still holds it), a Rerun error is retried a few times and then the entry is given up as
+   ``failed``. While the writer is faulted, new requests are answered ``"failed"`` (no promise
+   that cannot be kept), ``/ready`` says why, and a probe clears the fault once writing works.
+6. **Retention**: the writer deletes the oldest recordings past ``retention_max_bytes`` and
+   those older than ``retention_max_age_days``.
+
+Threads: the request threads (``submit``, the catalog reads of the routes) and one writer.
+``_lock`` guards the spool, the catalog has its own lock, and Rerun is used by the writer only
+(``flush_and_cleanup_orphaned_recordings`` deadlocks when called from several threads).
+"""
 
 from __future__ import annotations
 
+import bisect
+import contextlib
+import json
+import logging
+import os
+import queue
+import re
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
+from service.metrics import Metrics
 from service.settings import Settings
+
+log = logging.getLogger("asrs_motion.recorder")
+
+#: A recording id: the request id, 32 lowercase hex digits (``uuid4().hex``).
+RECORDING_ID = re.compile(r"^[0-9a-f]{32}$")
+_DAY = re.compile(r"^\d{4}-\d{2}-\d{2}$")
+_ENDPOINT = re.compile(r"^[a-z][a-z0-9-]{0,31}$")
+SPOOL_DIR = ".spool"
+INDEX_FILE = "index.jsonl"
+_SEGMENT = re.compile(r"^(\d{12})\.jsonl$")
+_SPOOL_FORMAT = 1
+
+#: Largest spool segment before a new one is started (older ones are deleted once rendered).
+_SEGMENT_MAX_BYTES = 64 * 1024 * 1024
+#: [s] back-off between retries of a faulted write, and the probe period while faulted.
+_RETRY_DELAYS = (0.1, 0.25, 0.5, 1.0, 2.0)
+#: Rerun (non-disk) errors on one entry before it is given up as failed.
+_RENDER_ATTEMPTS = 3
+#: [s] how often the writer runs retention when idle.
+_MAINTENANCE_PERIOD = 1.0
+
+_STOP = object()
+
+
+def day_of(created_ns: int) -> str:
+    """The UTC date directory name ``YYYY-MM-DD`` of a creation time [ns since the epoch]."""
+    return datetime.fromtimestamp(created_ns / 1e9, UTC).strftime("%Y-%m-%d")
+
+
+def iso_utc(created_ns: int) -> str:
+    return datetime.fromtimestamp(created_ns / 1e9, UTC).isoformat(timespec="milliseconds")
+
+
+@dataclass
+class Entry:
+    """One recording the recorder knows: pending in the spool, kept on disk, or failed."""
+
+    id: str
+    endpoint: str
+    created_ns: int
+    status: str  # "pending" | "kept" | "failed"
+    size: int | None = None
+    error: str | None = None
+
+    @property
+    def day(self) -> str:
+        return day_of(self.created_ns)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "endpoint": self.endpoint,
+            "created": iso_utc(self.created_ns),
+            "size": self.size,
+            "status": self.status,
+        }
+
+
+class Catalog:
+    """Every known recording, ordered by creation time, for listing and retention."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._by_id: dict[str, Entry] = {}
+        self._order: list[tuple[int, str]] = []  # (created_ns, id), ascending
+        self._per_day: dict[str, int] = {}
+        self.kept_bytes = 0
+
+    def __len__(self) -> int:
+        return len(self._by_id)
+
+    def get(self, rid: str) -> Entry | None:
+        with self._lock:
+            return self._by_id.get(rid)
+
+    def put(self, entry: Entry) -> None:
+        with self._lock:
+            old = self._by_id.get(entry.id)
+            if old is not None:
+                self._forget(old)
+            self._by_id[entry.id] = entry
+            bisect.insort(self._order, (entry.created_ns, entry.id))
+            self._per_day[entry.day] = self._per_day.get(entry.day, 0) + 1
+            if entry.status == "kept":
+                self.kept_bytes += entry.size or 0
+
+    def update(self, rid: str, **changes: Any) -> None:
+        with self._lock:
+            entry = self._by_id[rid]
+            if entry.status == "kept":
+                self.kept_bytes -= entry.size or 0
+            for k, v in changes.items():
+                setattr(entry, k, v)
+            if entry.status == "kept":
+                self.kept_bytes += entry.size or 0
+
+    def remove(self, rid: str) -> int:
+        """Forget ``rid``; returns how many entries are left in its day."""
+        with self._lock:
+            entry = self._by_id.pop(rid)
+            return self._forget(entry)
+
+    def _forget(self, entry: Entry) -> int:
+        key = (entry.created_ns, entry.id)
+        i = bisect.bisect_left(self._order, key)
+        if i < len(self._order) and self._order[i] == key:
+            del self._order[i]
+        if entry.status == "kept":
+            self.kept_bytes -= entry.size or 0
+        left = self._per_day[entry.day] - 1
+        if left:
+            self._per_day[entry.day] = left
+        else:
+            del self._per_day[entry.day]
+        return left
+
+    def oldest(self) -> Iterator[Entry]:
+        """A snapshot of the entries, oldest first."""
+        with self._lock:
+            snapshot = [self._by_id[rid] for _, rid in self._order]
+        return iter(snapshot)
+
+    def page(
+        self,
+        *,
+        endpoint: str | None = None,
+        status: str | None = None,
+        since_ns: int | None = None,
+        until_ns: int | None = None,
+        limit: int = 100,
+        cursor: tuple[int, str] | None = None,
+    ) -> tuple[list[Entry], int, tuple[int, str] | None]:
+        """Newest first; ``since_ns <= created < until_ns``; strictly older than ``cursor``.
+
+        Returns the page, the number of matches in all, and the cursor of the next page.
+        """
+        with self._lock:
+            hi = len(self._order)
+            if until_ns is not None:
+                hi = bisect.bisect_left(self._order, (until_ns, ""))
+            lo = 0 if since_ns is None else bisect.bisect_left(self._order, (since_ns, ""))
+            start = (
+                hi if cursor is None else max(lo, min(hi, bisect.bisect_left(self._order, cursor)))
+            )
+            unfiltered = endpoint is None and status is None
+            # Unfiltered, the count is the slice length and only the page is visited.
+            matches = max(0, hi - lo)
+            first = start if unfiltered else hi
+            if not unfiltered:
+                matches = 0
+            items: list[Entry] = []
+            more = False
+            for i in range(first - 1, lo - 1, -1):
+                entry = self._by_id[self._order[i][1]]
+                if endpoint is not None and entry.endpoint != endpoint:
+                    continue
+                if status is not None and entry.status != status:
+                    continue
+                if not unfiltered:
+                    matches += 1
+                if i < start:
+                    if len(items) < limit:
+                        items.append(entry)
+                    else:
+                        more = True
+                        if unfiltered:
+                            break
+            next_cursor = (items[-1].created_ns, items[-1].id) if more and items else None
+            return items, matches, next_cursor
+
+
+@dataclass(eq=False)
+class _Segment:
+    """One spool file. ``pending`` counts its entries not yet rendered (or in flight)."""
+
+    path: Path
+    fd: int | None = None
+    size: int = 0
+    pending: int = 0
+    inflight: int = 0
+    closed: bool = False
+    written: int = 0
+    synced: int = 0
+    sync_lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+@dataclass(frozen=True, eq=False)
+class _Job:
+    id: str
+    endpoint: str
+    created_ns: int
+    segment: _Segment
+    offset: int
+    length: int
 
 
 class Recorder:
-    """Hands each request's data to the recording writer.
+    """Hands each request's data to the recording writer, durably.
 
     ``submit`` returns the recording state for the response: ``"kept"``, ``"dropped"``,
     ``"failed"`` or ``"disabled"``.
+
+    Parameters
+    ----------
+    settings : Settings
+        ``recordings_dir``, ``recording_enabled``, ``spool_max_bytes``, ``retention_*``,
+        ``rerun_url``, ``recording_drain_seconds``.
+    metrics : Metrics, optional
+        Where the counters go; a private :class:`Metrics` when omitted (``self.metrics``).
     """
 
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings, metrics: Metrics | None = None) -> None:
         self.settings = settings
+        self.metrics = metrics if metrics is not None else Metrics()
+        self.root = Path(settings.recordings_dir)
+        self.spool_dir = self.root / SPOOL_DIR
+        self.catalog = Catalog()
+        self.enabled = settings.recording_enabled
+        self._lock = threading.Lock()
+        self._queue: queue.Queue[Any] = queue.Queue()
+        self._segments: list[_Segment] = []
+        self._active: _Segment | None = None
+        self._next_seq = 1
+        self._spool_bytes = 0
+        self._fault: str | None = None
+        self._recovered = False
+        self._started = False
+        self._stopped = False
+        self._abort = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._dirty_days: set[str] = set()
+        self._last_maintenance = 0.0
+        self._busy = False
+        self.metrics.recorder_healthy.set(0)
+
+    # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        pass
+        """Recover the spool and the catalog, then start the writer thread."""
+        if self._started:
+            return
+        self._started = True
+        try:
+            self._recover()
+        except OSError as exc:
+            self._set_fault(f"recordings dir {self.root} is not usable: {exc}")
+        if not self.enabled:
+            self.metrics.recorder_healthy.set(0)
+            return
+        if self._fault is None:
+            self.metrics.recorder_healthy.set(1)
+        self._thread = threading.Thread(target=self._run, name="recording-writer", daemon=True)
+        self._thread.start()
 
-    def stop(self) -> None:
-        pass
+    def stop(self, timeout: float | None = None) -> None:
+        """Drain: render what is queued, for at most ``recording_drain_seconds``.
+
+        What is not rendered by then stays in the spool and is rendered at the next start.
+        """
+        if self._stopped:
+            return
+        self._stopped = True
+        thread = self._thread
+        if thread is not None:
+            self._queue.put(_STOP)
+            wait = self.settings.recording_drain_seconds if timeout is None else timeout
+            thread.join(wait)
+            if thread.is_alive():
+                log.warning(
+                    "recording writer did not drain within %.1f s; rest stays in spool", wait
+                )
+                self._abort.set()
+                thread.join(10.0)
+        with self._lock:
+            for seg in self._segments:
+                seg.closed = True
+                if seg.fd is not None and seg.inflight == 0:
+                    os.close(seg.fd)
+                    seg.fd = None
+            self._active = None
+        self.metrics.recorder_healthy.set(0)
 
     def ready(self) -> tuple[bool, str]:
-        return True, "disabled"
+        """``(ok, state)`` for ``/ready``: can a new request's recording be kept?"""
+        if not self.enabled:
+            return True, "disabled"
+        if not self._started:
+            return False, "not started"
+        if self._fault is not None:
+            return False, f"faulted: {self._fault}"
+        if self._thread is None or not self._thread.is_alive():
+            return False, "writer stopped"
+        return True, f"ok (backlog {self.backlog()})"
+
+    def backlog(self) -> int:
+        """Entries accepted but not rendered yet."""
+        with self._lock:
+            return sum(seg.pending for seg in self._segments)
+
+    def idle(self) -> bool:
+        """True when every accepted entry is rendered (or given up)."""
+        return self.backlog() == 0 and not self._busy
+
+    def wait_idle(self, timeout: float = 30.0) -> bool:
+        """Block until :meth:`idle` (tests, benchmarks); False on timeout."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.idle():
+                return True
+            time.sleep(0.01)
+        return self.idle()
+
+    # ------------------------------------------------------------------ request path
 
     def submit(
         self, endpoint: str, request_id: str, request: dict[str, Any], response: dict[str, Any]
     ) -> str:
-        return "disabled"
+        """Append the entry to the spool durably; never raises, never touches Rerun."""
+        if not self.enabled:
+            return "disabled"
+        label = endpoint if _ENDPOINT.match(endpoint) else "invalid"
+        if self._fault is not None or not self._started or self._stopped:
+            self.metrics.recordings_failed.labels(label, "recorder").inc()
+            return "failed"
+        if not RECORDING_ID.match(request_id) or label == "invalid":
+            log.error(
+                "refusing to record %r / %r: bad request id or endpoint", endpoint, request_id
+            )
+            self.metrics.recordings_failed.labels(label, "spool").inc()
+            return "failed"
+        created_ns = time.time_ns()
+        try:
+            line = self._encode(endpoint, request_id, created_ns, request, response)
+        except (TypeError, ValueError) as exc:
+            log.error("recording %s: request/response not JSON-encodable: %s", request_id, exc)
+            self.metrics.recordings_failed.labels(label, "spool").inc()
+            return "failed"
+        try:
+            seg, offset, seq = self._append(line)
+        except _Dropped:
+            self.metrics.recordings_dropped.labels(label).inc()
+            return "dropped"
+        except OSError as exc:
+            log.error("recording %s: spool append failed: %s", request_id, exc)
+            self.metrics.recordings_failed.labels(label, "spool").inc()
+            return "failed"
+        try:
+            self._sync(seg, seq)
+        except OSError as exc:
+            log.error("recording %s: spool fsync failed: %s", request_id, exc)
+            with self._lock:
+                seg.pending -= 1
+                self._retire(seg)
+                self._release(seg)
+            self.metrics.recordings_failed.labels(label, "spool").inc()
+            return "failed"
+        self.catalog.put(Entry(request_id, endpoint, created_ns, "pending"))
+        with self._lock:
+            self._release(seg)
+        self._queue.put(_Job(request_id, endpoint, created_ns, seg, offset, len(line)))
+        self.metrics.recordings_kept.labels(endpoint).inc()
+        self.metrics.recording_backlog.inc()
+        return "kept"
+
+    @staticmethod
+    def _encode(
+        endpoint: str, rid: str, created_ns: int, request: dict[str, Any], response: dict[str, Any]
+    ) -> bytes:
+        entry = {
+            "v": _SPOOL_FORMAT,
+            "id": rid,
+            "endpoint": endpoint,
+            "created_ns": created_ns,
+            "request": request,
+            "response": response,
+        }
+        return (json.dumps(entry, separators=(",", ":"), ensure_ascii=False) + "\n").encode()
+
+    def _append(self, line: bytes) -> tuple[_Segment, int, int]:
+        with self._lock:
+            if self._spool_bytes + len(line) > self.settings.spool_max_bytes:
+                raise _Dropped
+            seg = self._active
+            if seg is None or seg.fd is None:
+                seg = self._new_segment()
+            offset = seg.size
+            try:
+                _write_all(seg.fd, line)
+            except OSError:
+                # A partial line would swallow the next one: cut it off, or retire the segment.
+                try:
+                    os.ftruncate(seg.fd, offset)
+                except OSError:
+                    self._retire(seg)
+                raise
+            seg.size += len(line)
+            self._spool_bytes += len(line)
+            seg.pending += 1
+            seg.inflight += 1
+            seg.written += 1
+            seq = seg.written
+            if seg.size >= _SEGMENT_MAX_BYTES:
+                self._retire(seg)
+            self.metrics.spool_bytes.set(self._spool_bytes)
+            return seg, offset, seq
+
+    @staticmethod
+    def _sync(seg: _Segment, seq: int) -> None:
+        """Group commit: one ``fdatasync`` covers every line written before it started."""
+        with seg.sync_lock:
+            if seg.synced >= seq:
+                return
+            target = seg.written  # lines 1..target are fully written (both under _lock)
+            assert seg.fd is not None  # not closed while inflight > 0
+            os.fdatasync(seg.fd)
+            seg.synced = target
+
+    def _new_segment(self) -> _Segment:
+        """Open a fresh spool file (caller holds ``_lock``)."""
+        path = self.spool_dir / f"{self._next_seq:012d}.jsonl"
+        self._next_seq += 1
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+        try:
+            _fsync_dir(self.spool_dir)
+        except OSError:
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                path.unlink()
+            raise
+        seg = _Segment(path, fd)
+        self._segments.append(seg)
+        self._active = seg
+        return seg
+
+    def _retire(self, seg: _Segment) -> None:
+        """No more appends to ``seg`` (caller holds ``_lock``)."""
+        seg.closed = True
+        if self._active is seg:
+            self._active = None
+
+    def _release(self, seg: _Segment) -> None:
+        """One in-flight append finished (caller holds ``_lock``)."""
+        seg.inflight -= 1
+        if seg.closed and seg.inflight == 0 and seg.fd is not None:
+            os.close(seg.fd)
+            seg.fd = None
+        self._compact(seg)
+
+    def _compact(self, seg: _Segment) -> None:
+        """Empty ``seg`` once all its entries are rendered (caller holds ``_lock``)."""
+        if seg.pending or seg.inflight:
+            return
+        if seg.size:
+            # The renames and index lines must be durable before their spool entries go.
+            self._sync_dirty_days()
+        if seg.closed:
+            if seg.fd is not None:
+                os.close(seg.fd)
+                seg.fd = None
+            with contextlib.suppress(OSError):
+                seg.path.unlink()
+            self._spool_bytes -= seg.size
+            self._segments.remove(seg)
+        elif seg.size:
+            try:
+                os.ftruncate(seg.fd, 0)
+            except OSError:
+                self._retire(seg)
+                return
+            self._spool_bytes -= seg.size
+            seg.size = 0
+        self.metrics.spool_bytes.set(self._spool_bytes)
+
+    # ------------------------------------------------------------------ recovery
+
+    def _recover(self) -> None:
+        """Scan the day directories and the spool (at start, or when a fault clears)."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        if self.enabled:
+            self.spool_dir.mkdir(exist_ok=True)
+            _probe(self.root)
+        for day_dir in sorted(p for p in self.root.iterdir() if _DAY.match(p.name)):
+            if day_dir.is_dir():
+                self._scan_day(day_dir)
+        if self.enabled:
+            self._recover_spool()
+        self.metrics.stored_bytes.set(self.catalog.kept_bytes)
+        self._recovered = True
+
+    def _scan_day(self, day_dir: Path) -> None:
+        meta = _read_index(day_dir / INDEX_FILE)
+        for item in os.scandir(day_dir):
+            name = item.name
+            if name.startswith(".") and name.endswith(".rrd.tmp"):
+                with contextlib.suppress(OSError):
+                    os.unlink(item.path)  # a render cut short by a kill
+                continue
+            if not name.endswith(".rrd") or not RECORDING_ID.match(name[:-4]):
+                continue
+            rid = name[:-4]
+            stat = item.stat()
+            endpoint, created_ns, _ = meta.pop(rid, ("unknown", stat.st_mtime_ns, "kept"))
+            self.catalog.put(Entry(rid, endpoint, created_ns, "kept", size=stat.st_size))
+        for rid, (endpoint, created_ns, status) in meta.items():
+            if status == "failed" and self.catalog.get(rid) is None:
+                self.catalog.put(Entry(rid, endpoint, created_ns, "failed"))
+
+    def _recover_spool(self) -> None:
+        names = sorted(p.name for p in self.spool_dir.iterdir() if _SEGMENT.match(p.name))
+        for name in names:
+            self._next_seq = max(self._next_seq, int(name[:12]) + 1)
+            path = self.spool_dir / name
+            data = path.read_bytes()
+            seg = _Segment(path, None, size=len(data), closed=True)
+            self._segments.append(seg)
+            self._spool_bytes += len(data)
+            offset = 0
+            for raw in data.splitlines(keepends=True):
+                job = self._parse_spooled(raw, seg, offset)
+                offset += len(raw)
+                if job is None:
+                    continue
+                seg.pending += 1
+                self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
+                self._queue.put(job)
+            with self._lock:
+                self._compact(seg)
+        pending = self.backlog()
+        self.metrics.recording_backlog.set(pending)
+        self.metrics.spool_bytes.set(self._spool_bytes)
+        if pending:
+            log.info("recovered %d spooled recording(s) to render", pending)
+
+    def _parse_spooled(self, raw: bytes, seg: _Segment, offset: int) -> _Job | None:
+        if not raw.endswith(b"\n"):
+            return None  # torn last line: it was never fsynced, so never acknowledged
+        try:
+            entry = json.loads(raw)
+            rid, endpoint, created_ns = entry["id"], entry["endpoint"], int(entry["created_ns"])
+        except (ValueError, KeyError, TypeError):
+            log.warning("skipping an unreadable spool line in %s at byte %d", seg.path, offset)
+            return None
+        if not (isinstance(rid, str) and RECORDING_ID.match(rid)):
+            return None
+        known = self.catalog.get(rid)
+        if known is not None:
+            if known.endpoint == "unknown":  # killed between rename and index line
+                self.catalog.update(rid, endpoint=endpoint, created_ns=created_ns)
+                self._append_index(known.day, rid, endpoint, created_ns, "kept", known.size)
+            return None
+        return _Job(rid, endpoint, created_ns, seg, offset, len(raw))
+
+    # ------------------------------------------------------------------ writer thread
+
+    def _run(self) -> None:
+        from service import recording  # Rerun is imported by the writer only
+
+        live = recording.LiveViewer(self.settings.rerun_url) if self.settings.rerun_url else None
+        try:
+            while not self._abort.is_set():
+                if self._fault is not None and not self._busy:
+                    self._probe_fault(recording)
+                try:
+                    job = self._queue.get(timeout=_MAINTENANCE_PERIOD)
+                except queue.Empty:
+                    job = None
+                if job is _STOP:
+                    break
+                if job is not None:
+                    self._busy = True
+                    try:
+                        self._process(job, recording, live)
+                    finally:
+                        self._busy = False
+                if time.monotonic() - self._last_maintenance >= _MAINTENANCE_PERIOD:
+                    self._maintain()
+            self._maintain()
+        except BaseException:  # the writer must not die silently
+            log.exception("recording writer crashed")
+            self._set_fault("recording writer crashed (see log)")
+            raise
+        finally:
+            if live is not None:
+                live.close()
+            recording.cleanup()
+
+    def _process(self, job: _Job, recording: Any, live: Any) -> None:
+        attempts = 0
+        retry = 0
+        while True:
+            try:
+                rrd = self._render_job(job, recording)
+            except OSError as exc:
+                # Disk trouble: the spool keeps the entry; retry until it can be written.
+                self._set_fault(f"cannot write recordings in {self.root}: {exc}")
+            except Exception as exc:
+                attempts += 1
+                log.exception("rendering recording %s failed (attempt %d)", job.id, attempts)
+                self._set_fault(f"rendering failed: {type(exc).__name__}: {exc}")
+                if attempts >= _RENDER_ATTEMPTS:
+                    self._give_up(job, f"{type(exc).__name__}: {exc}")
+                    return
+            else:
+                self._clear_fault()
+                if live is not None:
+                    live.send(rrd)
+                return
+            delay = _RETRY_DELAYS[min(retry, len(_RETRY_DELAYS) - 1)]
+            retry += 1
+            if self._abort.wait(delay):
+                return  # shutting down: the entry stays in the spool
+
+    def _render_job(self, job: _Job, recording: Any) -> bytes:
+        started = time.perf_counter()
+        with open(job.segment.path, "rb") as f:
+            f.seek(job.offset)
+            raw = f.read(job.length)
+        entry = json.loads(raw)
+        if entry.get("id") != job.id:
+            raise ValueError(f"spool entry at {job.segment.path}:{job.offset} is not {job.id}")
+        rrd, visuals_error = recording.render(
+            job.endpoint, job.id, job.created_ns, entry["request"], entry["response"]
+        )
+        if visuals_error is not None:
+            self.metrics.recording_render_errors.labels(job.endpoint).inc()
+        day = day_of(job.created_ns)
+        day_dir = self.root / day
+        day_dir.mkdir(exist_ok=True)
+        final = day_dir / f"{job.id}.rrd"
+        tmp = day_dir / f".{job.id}.rrd.tmp"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                _write_all(fd, rrd)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(tmp, final)
+        except OSError:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        self._append_index(day, job.id, job.endpoint, job.created_ns, "kept", len(rrd))
+        self._finish(job, status="kept", size=len(rrd))
+        self.metrics.recordings_written.labels(job.endpoint).inc()
+        self.metrics.recording_bytes.inc(len(rrd))
+        self.metrics.recording_render_seconds.observe(time.perf_counter() - started)
+        return rrd
+
+    def _give_up(self, job: _Job, reason: str) -> None:
+        log.error("recording %s given up: %s", job.id, reason)
+        with contextlib.suppress(OSError):
+            day = day_of(job.created_ns)
+            self._append_index(day, job.id, job.endpoint, job.created_ns, "failed", None)
+        self._finish(job, status="failed", error=reason)
+        self.metrics.recordings_failed.labels(job.endpoint, "render").inc()
+
+    def _finish(self, job: _Job, **changes: Any) -> None:
+        if self.catalog.get(job.id) is not None:
+            self.catalog.update(job.id, **changes)
+        self.metrics.stored_bytes.set(self.catalog.kept_bytes)
+        self.metrics.recording_backlog.dec()
+        with self._lock:
+            job.segment.pending -= 1
+            self._compact(job.segment)
+
+    def _append_index(
+        self, day: str, rid: str, endpoint: str, created_ns: int, status: str, size: int | None
+    ) -> None:
+        line = json.dumps(
+            {
+                "id": rid,
+                "endpoint": endpoint,
+                "created_ns": created_ns,
+                "status": status,
+                "size": size,
+            },
+            separators=(",", ":"),
+        )
+        with open(self.root / day / INDEX_FILE, "a", encoding="utf-8") as f:
+            f.write(line + "\n")
+        self._dirty_days.add(day)
+
+    def _sync_dirty_days(self) -> None:
+        for day in list(self._dirty_days):
+            day_dir = self.root / day
+            with contextlib.suppress(FileNotFoundError):
+                fd = os.open(day_dir / INDEX_FILE, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                _fsync_dir(day_dir)
+            self._dirty_days.discard(day)
+
+    def _set_fault(self, reason: str) -> None:
+        if self._fault != reason:
+            log.error("recorder faulted: %s", reason)
+        self._fault = reason
+        self.metrics.recorder_healthy.set(0)
+
+    def _clear_fault(self) -> None:
+        if self._fault is not None:
+            log.warning("recorder recovered from: %s", self._fault)
+            self._fault = None
+        self.metrics.recorder_healthy.set(1)
+
+    def _probe_fault(self, recording: Any) -> None:
+        """While faulted with nothing to retry: can we write and render again?"""
+        try:
+            if not self._recovered:
+                self._recover()
+            _probe(self.root)
+            recording.render("probe", "0" * 32, time.time_ns(), {}, {})
+        except Exception as exc:
+            self._set_fault(self._fault or f"probe failed: {exc}")
+            self._abort.wait(_RETRY_DELAYS[-1])
+        else:
+            self._clear_fault()
+
+    # ------------------------------------------------------------------ retention
+
+    def _maintain(self) -> None:
+        self._last_maintenance = time.monotonic()
+        try:
+            self._retention()
+        except Exception:
+            log.exception("retention failed")
+
+    def _retention(self) -> None:
+        cutoff = time.time_ns() - int(self.settings.retention_max_age_days * 86400e9)
+        budget = self.settings.retention_max_bytes
+        emptied: set[str] = set()
+        for entry in self.catalog.oldest():
+            if entry.status == "pending":
+                continue
+            too_old = entry.created_ns < cutoff
+            if not too_old and self.catalog.kept_bytes <= budget:
+                break
+            if entry.status == "kept" and not too_old:
+                reason = "bytes"
+            elif too_old:
+                reason = "age"
+            else:
+                continue  # a failed entry costs no bytes
+            if entry.status == "kept":
+                with contextlib.suppress(FileNotFoundError):
+                    (self.root / entry.day / f"{entry.id}.rrd").unlink()
+                self.metrics.recordings_removed.labels(reason).inc()
+            if self.catalog.remove(entry.id) == 0:
+                emptied.add(entry.day)
+        today = day_of(time.time_ns())
+        for day in emptied - {today}:
+            day_dir = self.root / day
+            with contextlib.suppress(OSError):
+                (day_dir / INDEX_FILE).unlink(missing_ok=True)
+                day_dir.rmdir()
+            self._dirty_days.discard(day)
+        self.metrics.stored_bytes.set(self.catalog.kept_bytes)
+
+    # ------------------------------------------------------------------ reads (routes)
+
+    def lookup(self, rid: str) -> tuple[Entry | None, Path | None]:
+        """The catalog entry of a validated id and, when kept, the path of its file."""
+        if not RECORDING_ID.match(rid):
+            return None, None
+        entry = self.catalog.get(rid)
+        if entry is None or entry.status != "kept":
+            return entry, None
+        path = self.root / entry.day / f"{rid}.rrd"
+        return entry, path if path.is_file() else None
+
+
+class _Dropped(Exception):
+    pass
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _probe(root: Path) -> None:
+    """Raise ``OSError`` unless a file can be created, synced and removed in ``root``."""
+    path = root / f".probe-{os.getpid()}-{threading.get_ident()}"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        os.write(fd, b"probe")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            path.unlink()
+
+
+def _read_index(path: Path) -> dict[str, tuple[str, int, str]]:
+    """``id -> (endpoint, created_ns, status)`` from a day's index (last line per id wins)."""
+    meta: dict[str, tuple[str, int, str]] = {}
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return meta
+    for raw in data.splitlines():
+        try:
+            item = json.loads(raw)
+            meta[item["id"]] = (str(item["endpoint"]), int(item["created_ns"]), item["status"])
+        except (ValueError, KeyError, TypeError):
+            continue
+    return meta

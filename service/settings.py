@@ -39,3 +39,9 @@ class Settings(BaseSettings):
     )
     warmup: bool = Field(True, description="Compile the GJK kernels at start (/ready waits).")
     log_level: str = Field("info")
+    recording_drain_seconds: float = Field(
+        30.0,
+        gt=0,
+        description="[s] at shutdown, how long the recording writer may drain its backlog; "
+        "what is left stays in the spool and is rendered at the next start.",
+    )

@@ -437,18 +437,32 @@ def _stretch_each(
 
 
 def _require_at_least(
-    T: float, shortest: float, sync: str, A: FloatArray, B: FloatArray, limits: _Limits
+    T: float, shortest: float, sync: str, A: FloatArray, B2: FloatArray, limits: _Limits
 ) -> None:
     if T >= shortest * (1.0 - LIMIT_RTOL):
         return
-    _, tf_axes = tz.time_optimal(A, B)
-    i = int(np.argmax(tf_axes))
     assert limits.velocity is not None and limits.acceleration is not None
+    if sync == "phase":
+        # the shared n is set by the largest |D|/vmax and the largest |D|/amax
+        i, j = int(np.argmax(A)), int(np.argmax(B2))
+        why = (
+            f"one n for all axes must suit max_velocity[{i}] = {_fmt(limits.velocity[i])} m/s "
+            f"on axis {i} and max_acceleration[{j}] = {_fmt(limits.acceleration[j])} m/s² on "
+            f"axis {j}"
+        )
+        per_axis = float(tz.time_optimal(A, B2)[1].max())
+        if per_axis < shortest * (1.0 - LIMIT_RTOL):
+            why += f"; synchronization 'time' needs only {_fmt(per_axis)} s"
+    else:
+        _, tf_axes = tz.time_optimal(A, B2)
+        i = int(np.argmax(tf_axes))
+        why = (
+            f"axis {i} limits it with max_velocity[{i}] = {_fmt(limits.velocity[i])} m/s and "
+            f"max_acceleration[{i}] = {_fmt(limits.acceleration[i])} m/s²"
+        )
     raise Infeasible(
         f"duration = {_fmt(T)} s is too short: the shortest feasible duration with "
-        f"synchronization '{sync}' is {_fmt(shortest)} s (axis {i} limits it with "
-        f"max_velocity[{i}] = {_fmt(limits.velocity[i])} m/s and max_acceleration[{i}] = "
-        f"{_fmt(limits.acceleration[i])} m/s²)",
+        f"synchronization '{sync}' is {_fmt(shortest)} s ({why})",
         loc=("duration",),
     )
 

@@ -22,9 +22,15 @@ def _axis_positions(body: PlanRequest) -> tuple[list[float], list[float]]:
 
 
 def _response(plan: TrajectoryPlan) -> PlanResponse:
-    # Lists come from ndarray.tolist() (one C loop each); pydantic then checks list[float]
-    # in Rust, which for 2 axes x 10,000 samples costs about what encoding the body costs
-    # (bench/bench_plan.py measures it).
+    # The sample lists come from ndarray.tolist() (plain Python floats, finite by construction
+    # in core) and skip re-validation: checking 70,000 floats again would cost about half of
+    # what encoding them costs (bench/bench_plan.py measures the route against that encoding).
+    samples = PlanSamples.model_construct(
+        time=plan.time.tolist(),
+        position=plan.position.tolist(),
+        velocity=plan.velocity.tolist(),
+        acceleration=plan.acceleration.tolist(),
+    )
     return PlanResponse(
         mode=plan.mode,
         synchronization=plan.synchronization,
@@ -34,12 +40,7 @@ def _response(plan: TrajectoryPlan) -> PlanResponse:
         phase_times=plan.phase_times.tolist(),
         peak_velocity=plan.peak_velocity.tolist(),
         peak_acceleration=plan.peak_acceleration.tolist(),
-        samples=PlanSamples(
-            time=plan.time.tolist(),
-            position=plan.position.tolist(),
-            velocity=plan.velocity.tolist(),
-            acceleration=plan.acceleration.tolist(),
-        ),
+        samples=samples,
         alternatives=None
         if not plan.alternatives
         else [

@@ -24,6 +24,9 @@ from pydantic import ConfigDict, Field, model_validator
 from core import conventions as cv
 from schemas.common import (
     Coordinate,
+    Count,
+    FiniteFloat,
+    Flag,
     Length,
     NonNegativeLength,
     RecordedResponse,
@@ -36,6 +39,10 @@ MIN_TOLERANCE = 1e-12
 MAX_TOLERANCE = 1.0
 #: Iteration cap accepted on the wire (GJK and EPA each).
 MAX_ITERATIONS = 10_000
+#: core.geometry's defaults, restated so the wire contract does not import the kernels
+#: (tests/api/test_distance.py checks they match).
+DEFAULT_TOLERANCE = 1e-9
+DEFAULT_MAX_ITERATIONS = 128
 #: Smallest quaternion norm accepted before normalisation (a zero quaternion has no rotation).
 MIN_QUAT_NORM = 1e-9
 
@@ -46,9 +53,13 @@ Margin = Annotated[
 Point3 = tuple[Coordinate, Coordinate, Coordinate]
 Point2 = tuple[Coordinate, Coordinate]
 #: A quaternion component: any finite scale is accepted, the quaternion is normalised.
-QuatComponent = Annotated[float, Field(allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)]
+QuatComponent = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)
+]
 #: An entry of the 3x3 ``linear`` map (dimensionless).
-LinearEntry = Annotated[float, Field(allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)]
+LinearEntry = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_LENGTH, le=cv.MAX_LENGTH)
+]
 
 
 # ---- shapes: a discriminated union on `kind` -------------------------------------------------
@@ -213,25 +224,24 @@ class DistanceRequest(RequestModel):
         max_length=cv.MAX_OBSTACLES,
         description="a scene: a against each of these bodies (1 to 10,000); give this or b",
     )
-    penetration: bool = Field(
+    penetration: Flag = Field(
         default=True,
         description="when bodies overlap, compute the penetration depth and the direction of "
         "least translation (EPA); false: overlap reports only colliding and distance 0",
     )
-    tolerance: float | None = Field(
+    tolerance: FiniteFloat | None = Field(
         default=None,
-        allow_inf_nan=False,
         ge=MIN_TOLERANCE,
         le=MAX_TOLERANCE,
         description=f"[m] absolute GJK/EPA stopping tolerance, {MIN_TOLERANCE:g} to "
-        f"{MAX_TOLERANCE:g}; default: core's (see core.geometry.DEFAULT_TOLERANCE)",
+        f"{MAX_TOLERANCE:g}; default {DEFAULT_TOLERANCE:g} (core.geometry.DEFAULT_TOLERANCE)",
     )
-    max_iterations: int | None = Field(
+    max_iterations: Count | None = Field(
         default=None,
         ge=1,
         le=MAX_ITERATIONS,
         description=f"iteration cap of GJK and of EPA, 1 to {MAX_ITERATIONS}; reaching it is "
-        "reported as status 'max_iterations', not an error. Default: core's",
+        f"reported as status 'max_iterations', not an error. Default {DEFAULT_MAX_ITERATIONS}",
     )
     max_distance: NonNegativeLength | None = Field(
         default=None,

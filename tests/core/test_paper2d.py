@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from core.errors import InvalidInput
+from core.geometry import Body, Polygon, distance
 from core.geometry.paper2d import (
     convex_hull_2d,
     exact_distance,
@@ -52,6 +53,10 @@ def test_fig1_distance_is_one_half_with_the_paper_algorithm() -> None:
     np.testing.assert_allclose(r.witness_a, [2.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(r.witness_b, [2.5, 0.0], atol=1e-15)
     assert exact_distance(minkowski_difference(HEXAGON, SQUARE)[0])[0] == 0.5
+    gjk = distance(Body(Polygon(HEXAGON), [0.0, 0.0]), Body(Polygon(SQUARE), [0.0, 0.0]))
+    assert gjk.distance == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(gjk.witness_a, [2.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(gjk.witness_b, [2.5, 0.0, 0.0], atol=1e-12)
 
 
 def test_eqs_2_to_6_closest_point_on_a_side() -> None:
@@ -105,6 +110,11 @@ def test_wrong_side_ends_as_a_wrong_converged_answer() -> None:
     # vertex (3, -11) has (3, -11)·(3, 1) = -2 < 10.
     assert r.status == "converged"
     assert r.distance == pytest.approx(math.sqrt(10), rel=1e-15)
+    # Exact GJK on the same pair finds 3.
+    gjk = distance(Body(Polygon(a), [0.0, 0.0]), Body(Polygon(b), [0.0, 0.0]))
+    assert gjk.distance == pytest.approx(3.0, abs=1e-12)
+    np.testing.assert_allclose(gjk.witness_a, [-4.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(gjk.witness_b, [-7.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_array_equal(r.witness_a, [-4.0, 0.0])
     np.testing.assert_array_equal(r.witness_b, [-7.0, -1.0])
 
@@ -156,6 +166,9 @@ def test_agrees_with_the_exact_distance_whenever_the_rule_picks_the_nearest_side
         b = rng.uniform(-5, 5, size=(int(rng.integers(3, 6)), 2)) + rng.uniform(-9, 9, size=2)
         x, _, _ = minkowski_difference(a, b)
         exact, _ = exact_distance(x)
+        # Exact GJK (core.geometry, signed volumes) on the same polygons in the z = 0 plane.
+        gjk = distance(Body(Polygon(a), [0.0, 0.0]), Body(Polygon(b), [0.0, 0.0]))
+        assert gjk.distance == pytest.approx(exact, abs=1e-9)
         r = paper_distance(a, b)
         # The witnesses always make P, and lie in their polygons (within rounding).
         np.testing.assert_allclose(r.witness_a - r.witness_b, r.point, atol=1e-12)
@@ -163,6 +176,7 @@ def test_agrees_with_the_exact_distance_whenever_the_rule_picks_the_nearest_side
             agree += 1
             assert r.status == "converged"
             assert r.distance == pytest.approx(exact, rel=1e-12, abs=1e-12)
+            assert r.distance == pytest.approx(gjk.distance, abs=1e-9)
         else:
             differ += 1
             assert r.distance >= exact - 1e-12  # P is a point of X: never below the truth

@@ -24,7 +24,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.errors import error_body, install_error_handlers
 from service.recorder import Recorder
-from service.routes import cycle_time, distance, plan, recordings, warehouse
+from service.routes import cycle_time, distance, plan, recordings, simulate, warehouse
 from service.settings import Settings
 from service.warehouse import describe, load_warehouse
 
@@ -220,7 +220,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestContext, settings=settings, state=app.state)
     app.mount("/static/docs", StaticFiles(directory=_DOCS_ASSETS), name="docs-assets")
 
-    for module in (cycle_time, plan, distance, warehouse, recordings):
+    for module in (cycle_time, plan, distance, simulate, warehouse, recordings):
         app.include_router(module.router)
 
     @app.get("/docs", include_in_schema=False)

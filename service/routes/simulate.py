@@ -1,0 +1,64 @@
+"""``POST /simulate``: guarded motion among obstacles (SPEC §7, seed §5 Example 1)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from fastapi import APIRouter, Request, Response
+
+from core.sim import Obstacle, simulate
+from schemas.simulate import ContactOut, Sample, SimulateRequest, SimulateResponse
+from service.deps import RecorderDep, record_and_respond
+from service.mappers import distance_body_to_core
+
+router = APIRouter(tags=["simulate"])
+
+DEFAULT_STEPS = 200
+
+
+@router.post("/simulate", response_model=SimulateResponse)
+def simulate_route(
+    body: SimulateRequest, request: Request, response: Response, recorder: RecorderDep
+) -> SimulateResponse:
+    """Move a body toward a goal: slide, push, detour or stop on contact."""
+    moving = distance_body_to_core(body.body, ("body",))
+    obstacles = [
+        Obstacle(distance_body_to_core(o, ("obstacles", i)), pushable=o.pushable)
+        for i, o in enumerate(body.obstacles)
+    ]
+    goal = np.zeros(3)
+    goal[: len(body.goal)] = body.goal
+    time_step = body.time_step
+    if time_step is None:
+        straight = float(np.linalg.norm(goal - np.asarray(moving.position))) / body.speed
+        time_step = max(straight / (body.steps or DEFAULT_STEPS), 1e-9)
+    result = simulate(
+        moving,
+        goal,
+        obstacles,
+        speed=body.speed,
+        time_step=time_step,
+        max_steps=body.max_steps,
+        on_contact=body.on_contact,
+        plane=body.plane,
+        tolerance=body.tolerance,
+    )
+    steps = np.diff(result.positions, axis=0)
+    out = SimulateResponse(
+        reached=result.reached,
+        reason=result.reason,
+        blocking_obstacle=result.blocking_obstacle,
+        detour_side=result.detour_side,
+        duration=float(result.times[-1]),
+        distance_travelled=float(np.linalg.norm(steps, axis=1).sum()),
+        min_clearance=None if math.isinf(result.min_clearance) else result.min_clearance,
+        time_step=time_step,
+        path=Sample(time=result.times.tolist(), position=result.positions.tolist()),
+        contacts=[
+            ContactOut(time=c.time, obstacle=c.obstacle, point=c.point, normal=c.normal)
+            for c in result.contacts
+        ],
+        obstacle_positions=result.obstacle_positions.tolist(),
+    )
+    return record_and_respond(request, response, recorder, "simulate", body, out)

@@ -82,6 +82,12 @@ _AXIS_COLORS = (
 )  # fmt: skip
 
 
+def _ramp(j: int, count: int) -> tuple[int, int, int]:
+    """Blue (first) to yellow (last): the compare_n family in the order asked."""
+    f = j / max(count - 1, 1)
+    return (int(40 + 215 * f), int(90 + 130 * f), int(230 - 200 * f))
+
+
 def _axis_color(i: int) -> tuple[int, int, int]:
     return _AXIS_COLORS[i % len(_AXIS_COLORS)]
 
@@ -261,36 +267,65 @@ def _axis_motion(start: float, delta: float, axis: AxisTravel, t: np.ndarray) ->
 
 
 def _crane_schedule(
-    stops: list[tuple[str, list[tuple[float, float]]]], tlu: float
-) -> list[tuple[str, str, tuple[float, float], tuple[float, float]]]:
-    """Cycles → ('wait'|'leg', description, from, to); handling at every stop but the last
-    I/O arrival of a single cycle (2 handlings per single cycle, 4 per dual)."""
+    cycles: list[tuple[str, list[tuple[float, float]]]], tlu: float
+) -> list[tuple[str, str, tuple[float, float], tuple[float, float], int]]:
+    """Cycles → steps ``(kind, description, from, to, cycle)``, kind 'wait' or 'leg'.
+
+    A handling (``tlu``) at every stop but the final I/O arrival of a single cycle: 2 per
+    single cycle (pick at I/O, deposit), 4 per dual (pick, deposit, pick, deposit at I/O).
+    """
     steps = []
-    for name, points in stops:
+    for c, (name, points) in enumerate(cycles):
         if len(points) == 3:  # single: I/O -> location -> I/O
             handlings = {0: "pick up at I/O", 1: "deposit in the rack"}
         else:  # dual: I/O -> store -> retrieve -> I/O
-            handlings = {0: "pick up at I/O", 1: "deposit (store)", 2: "pick up (retrieve)",
-                         3: "deposit at I/O"}  # fmt: skip
+            handlings = {
+                0: "pick up at I/O",
+                1: "deposit (store)",
+                2: "pick up (retrieve)",
+                3: "deposit at I/O",
+            }
         for k, p in enumerate(points):
             if k in handlings and tlu > 0:
-                steps.append(("wait", f"{name}: {handlings[k]}", p, p))
+                steps.append(("wait", f"{name}: {handlings[k]}", p, p, c))
             if k + 1 < len(points):
-                steps.append(("leg", f"{name}: travel", p, points[k + 1]))
+                steps.append(("leg", f"{name}: travel", p, points[k + 1], c))
     return steps
+
+
+def _crane_axes(
+    request: dict[str, Any], response: dict[str, Any]
+) -> tuple[AxisTravel, AxisTravel, bool]:
+    """The crane's travel (x) and lift (z) limits, and whether they are exact.
+
+    From the request, or else from the response (``max_velocity``/``max_acceleration`` if it
+    carries them; the speeds also follow from eq 8, ``v = L / t_horizontal``). With
+    ``warehouse: true`` and no accelerations in the response, an acceleration-aware model can
+    only be approximated: legs are then scaled to each job's ``travel_time``.
+    """
+    rack = response["rack"]
+    speeds = request.get("max_velocity") or response.get("max_velocity")
+    if speeds is None:
+        speeds = {
+            "horizontal": rack["length"] / response["t_horizontal"],
+            "vertical": rack["height"] / response["t_vertical"],
+        }
+    accs = request.get("max_acceleration") or response.get("max_acceleration") or {}
+    exact = bool(accs) or response["model"] == "constant-velocity"
+    x = AxisTravel(float(speeds["horizontal"]), float(accs.get("horizontal", math.inf)))
+    z = AxisTravel(float(speeds["vertical"]), float(accs.get("vertical", math.inf)))
+    return x, z, exact
 
 
 def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: dict[str, Any]):
     """The rack face, the I/O and FEM points, the job paths, and the crane doing the jobs."""
-    L = float(request["rack"]["length"])
-    H = float(request["rack"]["height"])
-    speeds = request["max_velocity"]
-    accs = request.get("max_acceleration") or {}
-    x_axis = AxisTravel(speeds["horizontal"], accs.get("horizontal", math.inf))
-    z_axis = AxisTravel(speeds["vertical"], accs.get("vertical", math.inf))
-    tlu = float(request.get("load_unload_time") or 0.0)
+    L = float(response["rack"]["length"])
+    H = float(response["rack"]["height"])
+    x_axis, z_axis, exact = _crane_axes(request, response)
+    tlu = float(response.get("load_unload_time", request.get("load_unload_time") or 0.0))
     size = max(L, H)
-    io = (0.0, 0.0)
+    jobs_out = response.get("jobs") or []
+    io = tuple(jobs_out[0]["path"][0]) if jobs_out else (0.0, 0.0)
 
     def xyz(p: Sequence[float]) -> list[float]:
         return [float(p[0]), 0.0, float(p[1])]
@@ -314,16 +349,12 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
     )
     rec.log(
         "rack/outline",
-        rr.LineStrips3D(
-            [[*corners, corners[0]]],
-            colors=[(90, 90, 100)],
-            radii=[size * 0.002],
-        ),
+        rr.LineStrips3D([[*corners, corners[0]]], colors=[(90, 90, 100)], radii=[size * 0.002]),
         static=True,
     )
     rec.log(
         "rack/io",
-        rr.Points3D([xyz(io)], labels=["I/O"], radii=[size * 0.008], colors=[(30, 30, 30)]),
+        rr.Points3D([xyz(io)], labels=["I/O"], radii=[size * 0.008], colors=[(230, 230, 230)]),
         static=True,
     )
     fem = response["fem_9851"]
@@ -334,30 +365,19 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
             [xyz(p1), xyz(p2)],
             labels=["P1 = (L/5, 2H/3)", "P2 = (2L/3, H/5)"],
             radii=[size * 0.007],
-            colors=[(200, 30, 120)],
+            colors=[(230, 60, 150)],
         ),
         static=True,
     )
     rec.log(
         "rack/fem/dual_cycle",
         rr.LineStrips3D(
-            [[xyz(io), xyz(p1), xyz(p2), xyz(io)]],
-            colors=[(230, 60, 150)],
-            radii=[size * 0.002],
+            [[xyz(io), xyz(p1), xyz(p2), xyz(io)]], colors=[(230, 60, 150)], radii=[size * 0.002]
         ),
         static=True,
     )
 
-    jobs_in = request.get("jobs") or []
-    jobs_out = response.get("jobs") or []
-    cycles: list[tuple[str, list[tuple[float, float]]]] = []
-    for i, job in enumerate(jobs_in):
-        if job["kind"] == "single":
-            cycles.append((f"job {i} (single)", [io, tuple(job["location"]), io]))
-        else:
-            cycles.append(
-                (f"job {i} (dual)", [io, tuple(job["store"]), tuple(job["retrieve"]), io])
-            )
+    cycles = [(f"job {j['index']} ({j['kind']})", [tuple(p) for p in j["path"]]) for j in jobs_out]
     if cycles:
         rec.log(
             "rack/jobs",
@@ -366,8 +386,8 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
                 colors=[_axis_color(i) for i in range(len(cycles))],
                 radii=[size * 0.003],
                 labels=[
-                    f"{name}: {_g(out['cycle_time'], 4)} s"
-                    for (name, _), out in zip(cycles, jobs_out, strict=False)
+                    f"{name}: {_g(j['cycle_time'], 4)} s"
+                    for (name, _), j in zip(cycles, jobs_out, strict=True)
                 ],
                 show_labels=len(cycles) <= MAX_JOB_LABELS,
             ),
@@ -375,53 +395,24 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
         )
         rec.log(
             "jobs/cycle_time",
-            rr.BarChart(np.array([out["cycle_time"] for out in jobs_out], dtype=np.float64)),
+            rr.BarChart(np.array([j["cycle_time"] for j in jobs_out], dtype=np.float64)),
             static=True,
         )
         schedule = cycles
+        travel = [float(j["travel_time"]) for j in jobs_out]
     else:  # no jobs: the crane runs the FEM 9.851 reference cycles
         schedule = [
             ("FEM single cycle via P1", [io, p1, io]),
             ("FEM single cycle via P2", [io, p2, io]),
             ("FEM dual cycle", [io, p1, p2, io]),
         ]
+        travel = None
 
-    steps = _crane_schedule(schedule, tlu)
-    legs = sum(1 for s in steps if s[0] == "leg")
-    per_leg = int(min(64, max(2, CRANE_SAMPLES // max(legs, 1))))
-    times, xs, zs = [0.0], [0.0], [0.0]
-    ev_t, ev_text = [], []
-    now = 0.0
-    for kind, what, p, q in steps:
-        if kind == "wait":
-            ev_t.append(now)
-            ev_text.append(f"{what} ({_g(tlu, 4)} s)")
-            now += tlu
-            times.append(now)
-            xs.append(p[0])
-            zs.append(p[1])
-            continue
-        dx, dz = q[0] - p[0], q[1] - p[1]
-        duration = float(max(x_axis.time(dx), z_axis.time(dz)))
-        ev_t.append(now)
-        ev_text.append(
-            f"{what} ({_g(p[0], 4)}, {_g(p[1], 4)}) → ({_g(q[0], 4)}, {_g(q[1], 4)}) m, "
-            f"{_g(duration, 4)} s"
-        )
-        local = np.linspace(0.0, duration, per_leg)[1:]
-        times.extend(now + local)
-        xs.extend(_axis_motion(p[0], dx, x_axis, local))
-        zs.extend(_axis_motion(p[1], dz, z_axis, local))
-        now += duration
-    t = np.asarray(times)
-    x, z = np.asarray(xs, dtype=np.float64), np.asarray(zs, dtype=np.float64)
-    ev_t.append(now)
-    ev_text.append(f"done: {_g(now, 6)} s in all")
-
+    t, x, z, ev_t, ev_text = _crane_motion(schedule, tlu, x_axis, z_axis, None if exact else travel)
     index = [rr.TimeColumn("t", duration=t)]
     rec.log(
         "rack/crane",
-        rr.Points3D.from_fields(radii=[size * 0.012], colors=[(220, 40, 40)], labels=["crane"]),
+        rr.Points3D.from_fields(radii=[size * 0.012], colors=[(255, 60, 60)], labels=["crane"]),
         static=True,
     )
     rec.send_columns(
@@ -430,7 +421,7 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
     mast = np.stack([np.c_[x, 0 * x, 0 * x], np.c_[x, 0 * x, np.full_like(x, H)]], axis=1)
     rec.log(
         "rack/mast",
-        rr.LineStrips3D.from_fields(colors=[(220, 40, 40)], radii=[size * 0.002]),
+        rr.LineStrips3D.from_fields(colors=[(255, 60, 60)], radii=[size * 0.002]),
         static=True,
     )
     rec.send_columns("rack/mast", indexes=index, columns=rr.LineStrips3D.columns(strips=list(mast)))
@@ -460,15 +451,74 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
         ("load/unload time T_LU [s]", _g(tlu)),
     ]
     if jobs_out:
-        rows.append(
-            ("jobs / total time [s]", f"{len(jobs_out)} / {_g(response['jobs_total_time'])}")
-        )
+        rows.append(("jobs, total time [s]", f"{len(jobs_out)}, {_g(response['jobs_total_time'])}"))
     extra = (
-        "The 3D view shows the rack face (x along the aisle, z up, I/O at the lower corner). "
-        "Play the `t` timeline to see the crane "
+        "The 3D view shows the rack face from the aisle (x along the aisle, z up, I/O point at "
+        "the lower left). Play the `t` timeline to see the crane "
         + ("do the jobs in order." if jobs_out else "run the FEM 9.851 reference cycles.")
     )
+    if not exact:
+        extra += (
+            "\n\nThe crane's accelerations are not in the request or the response, so the "
+            "animation scales each leg to the job's travel time (the times are exact, the "
+            "positions between stops approximate)."
+        )
     _summary(rec, "Stacker-crane cycle times", rows, extra)
+
+
+def _crane_motion(
+    cycles: list[tuple[str, list[tuple[float, float]]]],
+    tlu: float,
+    x_axis: AxisTravel,
+    z_axis: AxisTravel,
+    travel_times: list[float] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[float], list[str]]:
+    """Sampled crane position through ``cycles``: times [s], x and z [m], and the events.
+
+    ``travel_times`` (per cycle), when given, rescales each cycle's legs to that total.
+    """
+    steps = _crane_schedule(cycles, tlu)
+    legs = sum(1 for s in steps if s[0] == "leg")
+    per_leg = int(min(32, max(2, CRANE_SAMPLES // max(legs, 1))))
+    durations = {}
+    for k, (kind, _, p, q, _) in enumerate(steps):
+        if kind == "leg":
+            durations[k] = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
+    if travel_times is not None:
+        for c, total in enumerate(travel_times):
+            own = [k for k, s in enumerate(steps) if s[0] == "leg" and s[4] == c]
+            nominal = sum(durations[k] for k in own)
+            for k in own:
+                durations[k] *= total / nominal if nominal > 0 else 0.0
+    start = cycles[0][1][0] if cycles else (0.0, 0.0)
+    times, xs, zs = [0.0], [float(start[0])], [float(start[1])]
+    ev_t: list[float] = []
+    ev_text: list[str] = []
+    now = 0.0
+    for k, (kind, what, p, q, _) in enumerate(steps):
+        ev_t.append(now)
+        if kind == "wait":
+            ev_text.append(f"{what} ({_g(tlu, 4)} s)")
+            now += tlu
+            times.append(now)
+            xs.append(p[0])
+            zs.append(p[1])
+            continue
+        duration = durations[k]
+        ev_text.append(
+            f"{what} ({_g(p[0], 4)}, {_g(p[1], 4)}) → ({_g(q[0], 4)}, {_g(q[1], 4)}) m, "
+            f"{_g(duration, 4)} s"
+        )
+        local = np.linspace(0.0, duration, per_leg)[1:]
+        nominal = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
+        own = local * (nominal / duration) if duration > 0 else local
+        times.extend(now + local)
+        xs.extend(_axis_motion(p[0], q[0] - p[0], x_axis, own))
+        zs.extend(_axis_motion(p[1], q[1] - p[1], z_axis, own))
+        now += duration
+    ev_t.append(now)
+    ev_text.append(f"done: {_g(now, 6)} s in all")
+    return np.asarray(times), np.asarray(xs, float), np.asarray(zs, float), ev_t, ev_text
 
 
 # ============================================================================ /plan
@@ -498,6 +548,7 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
         end = max(float(a["duration"]) for a in alternatives) or 1.0
         ft = np.linspace(0.0, end, FAMILY_SAMPLES)
         shown = min(m, FAMILY_AXES)
+        count = len(alternatives)
         for j, alt in enumerate(alternatives):
             pos, vel, acc = trapezoid.evaluate(
                 current, target, alt["axis_durations"], float(alt["n"]), ft
@@ -506,32 +557,45 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
             for quantity, values in (("position", pos), ("velocity", vel), ("acceleration", acc)):
                 for i in range(shown):
                     path = f"family/{quantity}/axis_{i}/alt_{j}"
-                    rec.log(path, rr.SeriesLines(names=f"axis {i}, {name}"), static=True)
+                    style = rr.SeriesLines(names=f"axis {i}, {name}", colors=[_ramp(j, count)])
+                    rec.log(path, style, static=True)
                     _series(rec, path, ft, values[i])
 
     if 2 <= m <= 3:
         p = series["position"].reshape(m, -1).T
+        ends = np.array([request["current_position"], request["target_position"]], float)
         if m == 2:
             p = np.c_[p, np.zeros(len(p))]
+            ends = np.c_[ends, np.zeros(2)]
+        # Drawn in a frame scaled to unit size around the move's centre, so that the pre-built
+        # blueprint's fixed camera frames any move.
+        lo, hi = (
+            np.minimum(p.min(axis=0), ends.min(axis=0)),
+            np.maximum(p.max(axis=0), ends.max(axis=0)),
+        )
+        extent = float(np.max(hi - lo)) or 1.0
+        rec.log(
+            "space",
+            rr.Transform3D(translation=-(lo + hi) / (2 * extent), scale=1.0 / extent),
+            static=True,
+        )
         order = np.argsort(t, kind="stable")
         rec.log(
             "space/path",
-            rr.LineStrips3D([p[order]], colors=[(120, 120, 120)], labels=["path in axis space"]),
+            rr.LineStrips3D([p[order]], colors=[(170, 170, 170)], radii=[extent * 0.004]),
             static=True,
         )
         rec.log(
             "space/ends",
             rr.Points3D(
-                [
-                    list(map(float, request["current_position"])) + [0.0] * (3 - m),
-                    list(map(float, request["target_position"])) + [0.0] * (3 - m),
-                ],
+                ends,
                 labels=["current", "target"],
-                colors=[(30, 30, 30)],
+                colors=[(230, 230, 230)],
+                radii=[extent * 0.012],
             ),
             static=True,
         )
-        now = rr.Points3D.from_fields(colors=[(220, 40, 40)], labels=["now"])
+        now = rr.Points3D.from_fields(colors=[(255, 60, 60)], labels=["now"], radii=[extent * 0.02])
         rec.log("space/point", now, static=True)
         rec.send_columns(
             "space/point",
@@ -789,6 +853,8 @@ def _log_bodies(
             )
         else:
             _log_meshes(rec, path, sel, color)
+    if not any(labels):
+        return
     rec.log(
         f"{path}/labels",
         rr.Points3D(
@@ -937,12 +1003,11 @@ def log_distance(rec: rr.RecordingStream, request: dict[str, Any], response: dic
     labels = [
         f"#{i} {o['shape']['kind']}"
         + (f": {_g(by_index[i]['distance'], 4)} m" if i in by_index else "")
+        + (" (nearest)" if i == nearest else "")
         for i, o in enumerate(obstacles)
     ]
     _log_bodies(rec, "distance/obstacles", obstacles, labels, _OBSTACLE_COLOR)
-    _log_bodies(
-        rec, "distance/nearest", [obstacles[nearest]], [f"nearest: #{labels[nearest]}"], _B_COLOR
-    )
+    _log_bodies(rec, "distance/nearest", [obstacles[nearest]], [""], _B_COLOR)
     others = [r for r in results if int(r["index"]) != nearest]
     if others:
         rec.log(
@@ -1046,7 +1111,17 @@ def _blueprint_plan(family: bool, space: bool) -> rrb.Blueprint:
             )
         )
     if space:
-        right.append(rrb.Spatial3DView(origin="/space", name="Path in axis space"))
+        right.append(
+            rrb.Spatial3DView(
+                origin="/",
+                contents="/space/**",
+                name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
+                eye_controls=rrb.EyeControls3D(
+                    position=[0.4, -0.75, 0.5], look_target=[0, 0, 0], eye_up=[0, 0, 1]
+                ),
+                line_grid=rrb.LineGrid3D(visible=False),
+            )
+        )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(

@@ -486,9 +486,21 @@ def _check_paper_mode(displacement: FloatArray, duration: float, n: float, limit
     )
 
 
-def _check_bounded(n: FloatArray, tf: FloatArray, limits: _Limits) -> None:
-    """Refuse plans whose numbers leave the representable or the accepted range."""
-    bad = np.flatnonzero(~(np.isfinite(n) & np.isfinite(tf) & (tf <= cv.MAX_DURATION)))
+def _check_bounded(
+    displacement: FloatArray, n: FloatArray, tf: FloatArray, limits: _Limits
+) -> None:
+    """Refuse plans whose numbers leave the accepted or the representable range.
+
+    A duration above ``MAX_DURATION`` comes from limits far too low for the distance; a
+    non-finite ``n``, ``tf`` or peak from magnitudes whose ratios overflow or underflow double
+    precision (a displacement of 1e-320 m, a speed of 1e-306 m/s).
+    """
+    with np.errstate(all="ignore"):
+        peaks = np.abs(tz.peak_velocity(displacement, tf, n)) + np.abs(
+            tz.peak_acceleration(displacement, tf, n)
+        )
+    finite = np.isfinite(n) & np.isfinite(tf) & np.isfinite(peaks)
+    bad = np.flatnonzero(~(finite & (tf <= cv.MAX_DURATION)))
     if not bad.size:
         return
     i = int(bad[0])
@@ -497,11 +509,19 @@ def _check_bounded(n: FloatArray, tf: FloatArray, limits: _Limits) -> None:
         what.append(f"max_velocity[{i}] = {_fmt(limits.velocity[i])} m/s")
     if limits.acceleration is not None:
         what.append(f"max_acceleration[{i}] = {_fmt(limits.acceleration[i])} m/s²")
-    raise Infeasible(
-        f"axis {i} would take {_fmt(tf[i])} s (n = {_fmt(n[i])}), beyond the bound of "
-        f"{_fmt(cv.MAX_DURATION)} s for a duration, with {' and '.join(what) or 'these limits'}; "
-        "raise the limits",
-        loc=("max_velocity", i) if limits.velocity is not None else ("max_acceleration", i),
+    given = " and ".join(what) or "these limits"
+    loc = ("max_velocity", i) if limits.velocity is not None else ("max_acceleration", i)
+    if finite[i]:
+        raise Infeasible(
+            f"axis {i} would take {_fmt(tf[i])} s (n = {_fmt(n[i])}), beyond the bound of "
+            f"{_fmt(cv.MAX_DURATION)} s for a duration, with {given}; raise the limits",
+            loc=loc,
+        )
+    raise InvalidInput(
+        f"axis {i}: a displacement of {_fmt(displacement[i])} m with {given} gives numbers "
+        f"outside double precision (n = {_fmt(n[i])}, duration = {_fmt(tf[i])} s); use "
+        "magnitudes whose ratios stay within about 1e±300",
+        loc=loc,
     )
 
 
@@ -520,7 +540,7 @@ def _alternative(
         assert duration is not None
         n_axes, tf = np.full(displacement.size, n), np.full(displacement.size, duration)
         within = not _violations(displacement, tf, n_axes, limits)
-    _check_bounded(n_axes, tf, limits)
+    _check_bounded(displacement, n_axes, tf, limits)
     return Alternative(
         n=n,
         duration=float(tf.max()),
@@ -620,7 +640,7 @@ def plan_trapezoid(
             assert duration is not None and n is not None
             _check_paper_mode(d, duration, n, limits)
         n_axes, tf = _solve(mode, synchronization, d, limits, duration, n)
-        _check_bounded(n_axes, tf, limits)
+        _check_bounded(d, n_axes, tf, limits)
         total = float(tf.max())
         times = sample_times(
             total, m, samples=samples, sample_period=sample_period, at_times=at_times

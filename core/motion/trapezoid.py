@@ -240,7 +240,8 @@ def time_optimal(
     or ``2·sqrt(|D|/amax)``. Passing the largest ``A`` and the largest ``B²`` over several axes
     gives the best shared ``(n, tf)`` for all of them (phase synchronization), because
     ``max_i max(A_i·g(n), B_i·h(n)) = max(max_i A_i·g(n), max_i B_i·h(n))``.
-    A zero move (``A = B² = 0``) gives ``n = 2``, ``tf = 0``.
+    A zero move (``A = B² = 0``) gives ``n = 2``, ``tf = 0``; an unbounded acceleration
+    (``B² = 0 < A``) gives ``n = inf``, ``tf = A`` (the constant-velocity limit).
 
     Returns
     -------
@@ -255,7 +256,7 @@ def time_optimal(
     """
     A, B2 = np.broadcast_arrays(_f(velocity_term), _f(acceleration_term))
     with np.errstate(divide="ignore", invalid="ignore"):
-        n = np.maximum(2.0, 1.0 + np.where(B2 > 0.0, A * A / B2, 0.0))
+        n = np.maximum(2.0, 1.0 + np.where(B2 > 0.0, A * A / B2, np.where(A > 0.0, np.inf, 0.0)))
         trapezoid = A + np.where(A > 0.0, B2 / A, 0.0)  # A·n*/(n*-1) with n* = 1 + A²/B²
     return n, np.where(n > 2.0, trapezoid, 2.0 * np.sqrt(B2))
 

@@ -295,9 +295,10 @@ def test_malformed_json(client) -> None:
 
 
 def test_slow_limits_that_would_overflow_are_422(client) -> None:
-    entry = error(client, {"current_position": [0.0], "target_position": [1e-300],
-                           "max_velocity": 1e-306, "max_acceleration": 1e4})  # fmt: skip
-    assert entry["type"] == "infeasible"
+    for target, vmax in ((1e-300, 1e-306), (5e-324, 1e-3)):
+        entry = error(client, {"current_position": [0.0], "target_position": [target],
+                               "max_velocity": vmax, "max_acceleration": 1e4})  # fmt: skip
+        assert entry["type"] == "invalid_input" and "double precision" in entry["msg"]
     entry = error(client, {"current_position": [0.0], "target_position": [1e6],
                            "max_velocity": 5e-324, "max_acceleration": 1e4})  # fmt: skip
     assert entry["loc"][1] == "max_velocity"

@@ -239,9 +239,12 @@ def test_too_slow_limits_are_refused_not_overflowed() -> None:
     with pytest.raises(Infeasible, match="beyond the bound of 1000000 s"):
         plan_trapezoid(current_position=[0.0], target_position=[1e6], max_velocity=1e-3,
                        max_acceleration=1.0)  # fmt: skip
-    with pytest.raises(Infeasible):  # n* would overflow to inf
-        plan_trapezoid(current_position=[0.0], target_position=[1e-300], max_velocity=1e-306,
-                       max_acceleration=1e4)  # fmt: skip
+    # n* = 1 + |D|·a/v² overflows to inf; |D|/a underflows to 0: refused, never inf or NaN out
+    for target, vmax in ((1e-300, 1e-306), (5e-324, 1e-3)):
+        with pytest.raises(InvalidInput, match="outside double precision") as err:
+            plan_trapezoid(current_position=[0.0], target_position=[target], max_velocity=vmax,
+                           max_acceleration=1e4)  # fmt: skip
+        assert err.value.loc == ("max_velocity", 0)
 
 
 def test_sampling_options() -> None:

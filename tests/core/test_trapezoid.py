@@ -202,6 +202,9 @@ def test_time_optimal_single_axis(D: float, vmax: float, amax: float) -> None:
 def test_time_optimal_zero_move() -> None:
     n, tf = tz.time_optimal(0.0, 0.0)
     assert float(n) == 2.0 and float(tf) == 0.0
+    # unbounded acceleration (|D|/amax = 0): the constant-velocity limit, not a zero duration
+    n, tf = tz.time_optimal(2.5, 0.0)
+    assert math.isinf(float(n)) and float(tf) == 2.5
 
 
 @pytest.mark.parametrize(

@@ -729,6 +729,7 @@ class Recorder:
             },
             separators=(",", ":"),
         )
+        (self.root / day).mkdir(exist_ok=True)
         with open(self.root / day / INDEX_FILE, "a", encoding="utf-8") as f:
             f.write(line + "\n")
         self._dirty_days.add(day)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from core import geometry as g
 from core.errors import InvalidInput
 from schemas import distance as wire
 
@@ -37,10 +38,23 @@ def _prefixed(err: InvalidInput, prefix: tuple[str | int, ...]) -> InvalidInput:
     return type(err)(f"{_path(prefix)}: {err.message}", loc=(*prefix, *err.loc))
 
 
-def distance_shape_to_core(shape: wire.Shape) -> Any:
-    """One wire shape -> the core shape of its ``kind`` (half sizes on both sides)."""
-    from core import geometry as g
+def _shape_key(shape: wire.Shape) -> tuple[Any, ...] | None:
+    """A hashable key for a primitive shape (equal keys: equal core shapes); None for vertices."""
+    kind = shape.kind
+    if kind in ("sphere", "circle"):
+        return (kind, shape.radius)
+    if kind == "box":
+        return (kind, *shape.half_extents)
+    if kind in ("cylinder", "cone", "capsule"):
+        return (kind, shape.radius, shape.half_length)
+    return None  # convex, polygon: keyed by up to 10,000 vertices, not worth hashing
 
+
+def distance_shape_to_core(shape: wire.Shape) -> Any:
+    """One wire shape -> the core shape of its ``kind`` (half sizes on both sides).
+
+    ``margin`` is not part of the core shape: it goes to the ``Body``.
+    """
     kind = shape.kind
     if kind == "sphere":
         return g.Sphere(shape.radius)
@@ -61,7 +75,9 @@ def distance_shape_to_core(shape: wire.Shape) -> Any:
     raise AssertionError(f"unmapped shape kind {kind!r}")  # the schema's union is closed
 
 
-def distance_body_to_core(body: wire.Body, loc: tuple[str | int, ...]) -> Any:
+def distance_body_to_core(
+    body: wire.Body, loc: tuple[str | int, ...], shapes: dict[tuple[Any, ...], Any] | None = None
+) -> Any:
     """One wire body -> ``core.geometry.Body``; core's errors come back with ``loc`` prefixed.
 
     Parameters
@@ -69,6 +85,10 @@ def distance_body_to_core(body: wire.Body, loc: tuple[str | int, ...]) -> Any:
     body : schemas.distance.Body
     loc : tuple
         Path of this body in the request, e.g. ``("obstacles", 3)``.
+    shapes : dict, optional
+        A cache of core shapes by :func:`_shape_key`, shared over one request: core shapes are
+        immutable, and a scene of 10,000 obstacles (a rack of identical beams and uprights)
+        often repeats a few sizes, so each is validated and packed once.
 
     Raises
     ------
@@ -76,18 +96,21 @@ def distance_body_to_core(body: wire.Body, loc: tuple[str | int, ...]) -> Any:
         A zero quaternion, a singular ``linear``, a shape core cannot use; ``loc`` is the full
         path, e.g. ``("obstacles", 3, "linear")``.
     """
-    from core import geometry as g
-
-    try:
-        shape = distance_shape_to_core(body.shape)
-    except InvalidInput as err:
-        raise _prefixed(err, (*loc, "shape")) from None
+    key = _shape_key(body.shape) if shapes is not None else None
+    shape = shapes.get(key) if key is not None and shapes is not None else None
+    if shape is None:
+        try:
+            shape = distance_shape_to_core(body.shape)
+        except InvalidInput as err:
+            raise _prefixed(err, (*loc, "shape")) from None
+        if key is not None and shapes is not None:
+            shapes[key] = shape
     try:
         return g.Body(
             shape,
-            np.array(body.position, dtype=np.float64),  # [x, y] means z = 0 (core's rule too)
-            np.array(body.quat_xyzw, dtype=np.float64),
-            None if body.linear is None else np.array(body.linear, dtype=np.float64),
+            body.position,  # [x, y] means z = 0 (core's rule too)
+            body.quat_xyzw,
+            body.linear,
             margin=body.shape.margin,
         )
     except InvalidInput as err:
@@ -115,42 +138,48 @@ def distance_call(req: wire.DistanceRequest) -> DistanceCall:
     a = distance_body_to_core(req.a, ("a",))
     if req.b is not None:
         return DistanceCall(a, distance_body_to_core(req.b, ("b",)), None, options)
+    shapes: dict[tuple[Any, ...], Any] = {}
     obstacles = [
-        distance_body_to_core(ob, ("obstacles", i)) for i, ob in enumerate(req.obstacles or ())
+        distance_body_to_core(ob, ("obstacles", i), shapes)
+        for i, ob in enumerate(req.obstacles or ())
     ]
     return DistanceCall(a, None, obstacles, options, req.max_distance)
 
 
-def _vec(v: Any) -> tuple[float, float, float]:
-    x, y, z = (float(c) for c in v)
-    return (x, y, z)
-
-
 def distance_result_fields(result: Any) -> dict[str, Any]:
-    """``core.geometry.DistanceResult`` -> the wire's result fields (plain floats and tuples)."""
+    """``core.geometry.DistanceResult`` -> the wire's result fields (plain floats and lists).
+
+    Core's results are finite in every regime (best estimates when not converged), so they
+    encode as JSON; the response model validates them once more.
+    """
     return {
-        "distance": float(result.distance),
-        "colliding": bool(result.colliding),
-        "penetration_depth": float(result.penetration_depth),
-        "witness_a": _vec(result.witness_a),
-        "witness_b": _vec(result.witness_b),
-        "normal": _vec(result.normal),
-        "iterations": int(result.iterations),
-        "status": str(result.status),
+        "distance": result.distance,
+        "colliding": result.colliding,
+        "penetration_depth": result.penetration_depth,
+        "witness_a": result.witness_a.tolist(),
+        "witness_b": result.witness_b.tolist(),
+        "normal": result.normal.tolist(),
+        "iterations": result.iterations,
+        "status": result.status,
     }
 
 
 def distance_pair_response(result: Any) -> wire.DistancePairResponse:
     """A pair's ``DistanceResult`` -> the pair response (result fields at the top level)."""
-    return wire.DistancePairResponse(**distance_result_fields(result))
+    return wire.DistancePairResponse.model_validate(distance_result_fields(result))
 
 
 def distance_scene_response(scene: Any) -> wire.DistanceSceneResponse:
-    """``core.geometry.SceneResult`` -> the scene response (results keep their obstacle index)."""
-    return wire.DistanceSceneResponse(
-        results=[
-            wire.SceneItem(index=int(i), **distance_result_fields(r)) for i, r in scene.results
-        ],
-        nearest=int(scene.nearest),
-        min_distance=float(scene.min_distance),
+    """``core.geometry.SceneResult`` -> the scene response (results keep their obstacle index).
+
+    Validated in one pydantic-core call over plain dicts: for 10,000 results that is about
+    twice as fast as building each item model from Python.
+    """
+    fields = distance_result_fields
+    return wire.DistanceSceneResponse.model_validate(
+        {
+            "results": [{"index": i, **fields(r)} for i, r in scene.results],
+            "nearest": scene.nearest,
+            "min_distance": scene.min_distance,
+        }
     )

@@ -17,19 +17,21 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import ConfigDict, Field
+from pydantic import ConfigDict, Field, model_validator
 
 from core import conventions as cv
 from schemas.common import (
     Acceleration,
     Coordinate,
     Duration,
+    Flag,
     NonNegativeDuration,
     RecordedResponse,
     RequestModel,
     ResponseModel,
     Speed,
 )
+from schemas.warehouse import Location
 
 #: Most entries of ``compare_n`` (the paper's family is 2..10).
 MAX_COMPARE_N = 100
@@ -63,6 +65,14 @@ _FAMILY = {
 }
 
 
+_CRANE = {
+    "from_location": {"bay": 2, "level": 1, "side": "left"},
+    "to_location": {"bay": 15, "level": 6, "side": "right"},
+    "synchronization": "time",
+    "clearance": True,
+}
+
+
 class PlanRequest(RequestModel):
     """A rest-to-rest move of 1 to 16 axes with the n-period trapezoid.
 
@@ -73,14 +83,30 @@ class PlanRequest(RequestModel):
     sample-axis values.
     """
 
-    model_config = ConfigDict(json_schema_extra={"examples": [_PAPER, _MIN_TIME, _FAMILY]})
+    model_config = ConfigDict(json_schema_extra={"examples": [_PAPER, _MIN_TIME, _FAMILY, _CRANE]})
 
-    current_position: AxisList = Field(
+    current_position: AxisList | None = Field(
+        default=None,
         description="[m] (or [rad]) start position per axis, 1 to 16 axes; for a stacker crane "
-        "[x travel, z lift, y fork]"
+        "[x travel, z lift, y fork]. Instead: from_location",
     )
-    target_position: AxisList = Field(
-        description="[m] (or [rad]) goal position per axis, as many as current_position"
+    target_position: AxisList | None = Field(
+        default=None,
+        description="[m] (or [rad]) goal position per axis, as many as current_position. "
+        "Instead: to_location",
+    )
+    from_location: Location | None = Field(
+        default=None,
+        description="start in front of this location of the configured warehouse (GET "
+        "/warehouse), fork retracted: the crane's axes [travel x, lift z, fork y] are planned",
+    )
+    to_location: Location | None = Field(
+        default=None, description="goal location, with from_location"
+    )
+    clearance: Flag = Field(
+        default=False,
+        description="check the crane (mast, carriage, fork, camera) against the rack structure "
+        "along the move; needs from/to_location or three axes [x, z, y] of the crane",
     )
     duration: Duration | None = Field(
         default=None,
@@ -142,6 +168,45 @@ class PlanRequest(RequestModel):
         )
     )
 
+    @model_validator(mode="after")
+    def _positions_or_locations(self) -> PlanRequest:
+        raw = (self.current_position is not None, self.target_position is not None)
+        loc = (self.from_location is not None, self.to_location is not None)
+        if any(raw) and any(loc):
+            raise ValueError(
+                "give current_position and target_position, or from_location and to_location, "
+                "not both"
+            )
+        if not all(raw) and not all(loc):
+            raise ValueError(
+                "give current_position and target_position (raw axis positions), or "
+                "from_location and to_location (warehouse locations)"
+            )
+        if self.clearance and all(raw) and len(self.current_position) != 3:
+            raise ValueError(
+                f"clearance: true checks a stacker crane: give from_location/to_location, or "
+                f"exactly 3 axes [x travel, z lift, y fork] (got {len(self.current_position)})"
+            )
+        return self
+
+
+class ClearanceOut(ResponseModel):
+    """The crane's least distance to the rack structure along the move (SPEC §8)."""
+
+    min_distance: float = Field(description="[m] 0 when touching or overlapping")
+    time_of_min: float = Field(description="[s]")
+    part: str = Field(description="crane part nearest the structure: mast, carriage, fork, camera")
+    structure: str = Field(description="structure part nearest it (as named by GET /warehouse)")
+    first_contact_time: float | None = Field(
+        description="[s] first checked instant with contact; null when the move is clear"
+    )
+    first_contact_part: str | None
+    first_contact_structure: str | None
+    checks: int = Field(description="instants checked, evenly spread over the move")
+    guaranteed_clear: bool = Field(
+        description="min_distance exceeds what any part can move between two checks"
+    )
+
 
 class PlanSamples(ResponseModel):
     """The sampled trajectory; ``position``/``velocity``/``acceleration`` are axis-major."""
@@ -189,6 +254,13 @@ class PlanResponse(RecordedResponse):
     peak_acceleration: list[float] = Field(
         description="[m/s²] signed acceleration of the first period per axis (the last "
         "period has the opposite sign)"
+    )
+    axes: list[str] | None = Field(
+        default=None,
+        description="axis names when the crane's axes were planned: [travel, lift, fork]",
+    )
+    clearance: ClearanceOut | None = Field(
+        default=None, description="with clearance: true, the crane against the rack"
     )
     samples: PlanSamples
     alternatives: list[PlanAlternative] | None = Field(

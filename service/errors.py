@@ -86,6 +86,11 @@ def validation_detail(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
             entry["msg"] = f"body: malformed JSON at character {loc[-1]}: {reason}"
             out.append(entry)
             continue
+        if err.get("type") == "value_error" and (err.get("ctx") or {}).get("error"):
+            # a rule across fields (model validator): its message already names the fields
+            entry["msg"] = f"{field}: {err['ctx']['error']}"
+            out.append(entry)
+            continue
         if "input" in err and err.get("type") not in ("missing", "json_invalid"):
             entry["msg"] = f"{field}: {msg} (got {_describe(err['input'])})"
             entry["input"] = _encodable(err["input"])

@@ -2,23 +2,57 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 from fastapi import APIRouter, Request, Response
 
+from core.asrs.clearance import crane_clearance
+from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
-from schemas.plan import PlanAlternative, PlanRequest, PlanResponse, PlanSamples
+from schemas.plan import ClearanceOut, PlanAlternative, PlanRequest, PlanResponse, PlanSamples
 from service.deps import RecorderDep, record_and_respond
 
 router = APIRouter(tags=["plan"])
 
 
-def _axis_positions(body: PlanRequest) -> tuple[list[float], list[float]]:
-    """Start and goal per axis.
+CRANE_AXES = ["travel", "lift", "fork"]
 
-    Hook for the warehouse (SPEC §8): ``from_location``/``to_location`` will be resolved here to
-    the crane's axis positions with the configured warehouse model; core only ever sees
-    positions.
+
+@dataclass(frozen=True)
+class _Axes:
+    current: list[float]
+    target: list[float]
+    max_velocity: float | list[float] | None
+    max_acceleration: float | list[float] | None
+    names: list[str] | None
+
+
+def _axes(body: PlanRequest, warehouse: Warehouse) -> _Axes:
+    """Start, goal and limits per axis: as given, or the crane's for warehouse locations.
+
+    A location is served with the fork retracted (y = 0), so a move between two locations plans
+    travel and lift and holds the fork; without limits in the request, the crane's are used.
     """
-    return body.current_position, body.target_position
+    if body.from_location is None:
+        return _Axes(
+            body.current_position,
+            body.target_position,
+            body.max_velocity,
+            body.max_acceleration,
+            None,
+        )
+    ends = []
+    for name in ("from_location", "to_location"):
+        where = getattr(body, name)
+        x, z, _ = warehouse.location(where.bay, where.level, where.side, loc=(name,))
+        ends.append([x, z, 0.0])
+    v, a = body.max_velocity, body.max_acceleration
+    if v is None and a is None:
+        axes = (warehouse.crane.travel, warehouse.crane.lift, warehouse.crane.fork)
+        v = [ax.max_velocity for ax in axes]
+        a = [ax.max_acceleration for ax in axes]
+    return _Axes(ends[0], ends[1], v, a, CRANE_AXES)
 
 
 def _response(plan: TrajectoryPlan) -> PlanResponse:
@@ -67,18 +101,26 @@ def plan(
     ``max_acceleration`` (optionally for a given ``n``, or stretched to a given ``duration``),
     with ``phase``, ``time`` or ``none`` synchronization across axes.
     """
-    current, target = _axis_positions(body)
+    warehouse = request.app.state.warehouse
+    axes = _axes(body, warehouse)
     result = plan_trapezoid(
-        current_position=current,
-        target_position=target,
+        current_position=axes.current,
+        target_position=axes.target,
         duration=body.duration,
         n=body.n,
-        max_velocity=body.max_velocity,
-        max_acceleration=body.max_acceleration,
+        max_velocity=axes.max_velocity,
+        max_acceleration=axes.max_acceleration,
         synchronization=body.synchronization,
         samples=body.samples,
         sample_period=body.sample_period,
         at_times=body.at_times,
         compare_n=body.compare_n,
     )
-    return record_and_respond(request, response, recorder, "plan", body, _response(result))
+    out = _response(result)
+    if axes.names is not None or body.clearance:
+        update = {"axes": axes.names or CRANE_AXES}
+        if body.clearance:
+            c = crane_clearance(warehouse, result)
+            update["clearance"] = ClearanceOut(**dataclasses.asdict(c))
+        out = out.model_copy(update=update)
+    return record_and_respond(request, response, recorder, "plan", body, out)

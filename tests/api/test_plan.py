@@ -277,7 +277,6 @@ def test_too_many_explicit_times(client) -> None:
         {"compare_n": [1.5]},
         {"compare_n": [3.0] * 101},
         {"current_position": []},
-        {"from_location": {"bay": 1, "level": 1, "side": "left"}},  # not yet (SPEC §8)
     ],
 )
 def test_bad_fields_are_422_naming_the_field(client, patch) -> None:

@@ -299,10 +299,12 @@ class DistancePairResponse(PairResult, RecordedResponse):
     """Response to a pair query: the result at the top level, plus the recording fields."""
 
 
-class SceneItem(PairResult):
-    """The result of ``a`` against one obstacle."""
-
+class _Indexed(ResponseModel):
     index: int = Field(description="position of the obstacle in the request's 'obstacles'")
+
+
+class SceneItem(PairResult, _Indexed):
+    """The result of ``a`` against one obstacle (``index`` first, then the result fields)."""
 
 
 class DistanceSceneResponse(RecordedResponse):

@@ -38,8 +38,11 @@ the nearest side is ``y = 1`` (distance 1), but the two shortest vectors are ``(
 step 5 excludes the triangle's own vertices, so the vertex that would prove ``P`` wrong may be
 the one just dropped. The result is a cycle (status ``"max_iterations"``) or, when the other
 vertices of ``X`` all lie behind the wrong support line, a wrong answer reported as converged.
-Whenever the rule picks the true nearest side at every step, the result equals the exact
-distance (:func:`exact_distance`, or GJK with a correct sub-algorithm, ``core.geometry``).
+Even the paper's Fig 1 pair (a hexagon and a square, distance 0.5) is affected: of the 120
+possible starting triangles, 94 reach 0.5 and 26 end in a cycle at a vertex ``sqrt(5)/2`` away
+(``tests/core/test_paper2d.py``). Whenever the rule picks the true nearest side at every step,
+the result equals the exact distance (:func:`exact_distance`, or GJK with a correct
+sub-algorithm, ``core.geometry.distance``).
 
 Units: see ``core.conventions`` (SI; here 2D coordinates in the polygons' common plane, [m]).
 """

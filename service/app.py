@@ -6,6 +6,7 @@ health/readiness/metrics, and documentation served without internet access.
 
 from __future__ import annotations
 
+import gc
 import hmac
 import logging
 import threading
@@ -185,6 +186,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        # A 10,000-obstacle request allocates ~10^5 short-lived objects; at the default gen-0
+        # threshold (700) the cyclic collector then takes over half the request time. Freeze
+        # what start-up built and collect less often: cycles are rare in request handling.
+        gc.freeze()
+        gc.set_threshold(50_000, 20, 10)
         app.state.recorder.start()
         app.state.warmup.start()
         try:

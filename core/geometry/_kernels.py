@@ -2,8 +2,8 @@
 
 Private module: the public API is ``core.geometry`` (``Body``, ``distance``, ``scene_distance``).
 Everything here works on *packed rows*: one float64 array of ``ROW`` entries per posed body,
-written once by :func:`pack_body` when a ``Body`` is built, plus the shape's ``(N, 3)`` vertex
-array (empty for non-polytopes). The layout (indices are module constants):
+written once by :func:`pack_rigid` or :func:`pack_full` when a ``Body`` is built, plus the
+shape's ``(N, 3)`` vertex array (empty for non-polytopes). Layout (indices are module constants):
 
 =========  ====================================================================================
 index      content
@@ -106,10 +106,33 @@ _FLAT_REL = 1e-12
 
 
 @njit(**_JIT)
-def pack_body(code, params, verts, position, quat, linear, has_linear, margin, row):
-    """Validate a pose and write the packed row. Returns 0, or the number of the bad field:
-    1 position, 2 quat_xyzw, 3 linear, 4 margin, 5 vertices (too large after the map)."""
+def pack_rigid(row, position, quat, margin):
+    """``pack_full`` for a shape without vertices and without a linear map (the common case,
+    with fewer arguments to unbox)."""
+    return _pack_core(row, np.empty((0, 3)), position, quat, np.empty((3, 3)), False, margin)
+
+
+@njit(**_JIT)
+def pack_full(row, verts, position, quat, linear, has_linear, margin):
+    """Validate a pose and complete the packed row (see ``_pack_core``)."""
+    return _pack_core(row, verts, position, quat, linear, has_linear, margin)
+
+
+@njit(**_JIT)
+def _pack_core(row, verts, position, quat, linear, has_linear, margin):
+    """Validate a pose and complete the packed row in place.
+
+    On entry ``row`` is the shape's template: ``row[KIND]`` = shape code (``S_*``),
+    ``row[P0:P3+1]`` = its parameters, ``row[NV]`` = its vertex count. Returns 0, or the bad
+    field: 1 position, 2 quat_xyzw, 3 linear, 4 margin, 5 mapped shape too large.
+    """
+    code = int(row[KIND])
+    p0, p1 = row[P0], row[P1]
     npos = position.shape[0]
+    if npos != 3 and npos != 2:
+        return 1
+    if quat.shape[0] != 4:
+        return 2
     for i in range(npos):
         if not abs(position[i]) <= 1e6:
             return 1
@@ -190,24 +213,19 @@ def pack_body(code, params, verts, position, quat, linear, has_linear, margin, r
     row[Q + 2] = qz
     row[Q + 3] = qw
     row[SCALE] = scale
-    row[P0] = params[0]
-    row[P1] = params[1]
-    row[P2] = params[2]
-    row[P3] = params[3]
-    row[NV] = 0.0
     row[VOFF] = 0.0
     rad = margin
     if code == S_SPHERE:
         if scale > 0.0:
             row[KIND] = K_POINT
-            rad += params[0] * scale
+            rad += p0 * scale
         else:
             row[KIND] = K_ELLIPSOID
     elif code == S_CAPSULE:
         if scale > 0.0:
             row[KIND] = K_SEGMENT
-            row[P0] = params[1]
-            rad += params[0] * scale
+            row[P0] = p1
+            rad += p0 * scale
         else:
             row[KIND] = K_CAPSULE
     elif code == S_BOX:
@@ -218,18 +236,18 @@ def pack_body(code, params, verts, position, quat, linear, has_linear, margin, r
         row[KIND] = K_CONE
     elif code == S_HULL or code == S_POLYGON:
         row[KIND] = K_HULL
-        row[NV] = verts.shape[0]
     else:
         row[KIND] = K_DISK
     row[RAD] = rad
     # exact AABB from six support queries, padded by a few ulps of its coordinates
     half2 = 0.0
+    rt = _tup(row)
     for i in range(3):
         dx = 1.0 if i == 0 else 0.0
         dy = 1.0 if i == 1 else 0.0
         dz = 1.0 if i == 2 else 0.0
-        p = support_world(row, verts, dx, dy, dz)
-        m = support_world(row, verts, -dx, -dy, -dz)
+        p = support_world(rt, verts, dx, dy, dz)
+        m = support_world(rt, verts, -dx, -dy, -dz)
         hi = p[i] + rad
         lo = m[i] - rad
         pad = 8.0 * _EPS * (abs(hi) + abs(lo)) + 1e-300
@@ -242,10 +260,49 @@ def pack_body(code, params, verts, position, quat, linear, has_linear, margin, r
     return 0
 
 
+@njit(inline="always", **_JIT)
+def _tup(r):
+    """A packed row as a tuple (passed by value: no reference counting across calls)."""
+    return (
+        r[0],
+        r[1],
+        r[2],
+        r[3],
+        r[4],
+        r[5],
+        r[6],
+        r[7],
+        r[8],
+        r[9],
+        r[10],
+        r[11],
+        r[12],
+        r[13],
+        r[14],
+        r[15],
+        r[16],
+        r[17],
+        r[18],
+        r[19],
+        r[20],
+        r[21],
+        r[22],
+        r[23],
+        r[24],
+        r[25],
+        r[26],
+        r[27],
+        r[28],
+        r[29],
+        r[30],
+        r[31],
+    )
+
+
 # ---- support maps -----------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def support_local(row, verts, dx, dy, dz):
     """Support point of the core in the local frame: argmax over the core of p·d."""
     kind = int(row[KIND])
@@ -305,7 +362,7 @@ def support_local(row, verts, dx, dy, dz):
     return 0.0, 0.0, zc
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def support_world(row, verts, dx, dy, dz):
     """Support point of the posed core in the world frame: ``M s(M^T d) + t``."""
     lx = row[M] * dx + row[M + 3] * dy + row[M + 6] * dz
@@ -319,11 +376,29 @@ def support_world(row, verts, dx, dy, dz):
     )
 
 
+# Inlined copies for the GJK loop: a call boundary costs more than the support itself (the row
+# tuple is copied and the vertex array reference-counted at every call).
+_support_local_inl = njit(inline="always", **_JIT)(support_local.py_func)
+
+
+@njit(inline="always", **_JIT)
+def _support_world_inl(row, verts, dx, dy, dz):
+    lx = row[M] * dx + row[M + 3] * dy + row[M + 6] * dz
+    ly = row[M + 1] * dx + row[M + 4] * dy + row[M + 7] * dz
+    lz = row[M + 2] * dx + row[M + 5] * dy + row[M + 8] * dz
+    px, py, pz = _support_local_inl(row, verts, lx, ly, lz)
+    return (
+        row[M] * px + row[M + 1] * py + row[M + 2] * pz + row[T],
+        row[M + 3] * px + row[M + 4] * py + row[M + 5] * pz + row[T + 1],
+        row[M + 6] * px + row[M + 7] * py + row[M + 8] * pz + row[T + 2],
+    )
+
+
 @njit(**_JIT)
 def body_support(row, verts, d):
     """Support point of the whole inflated body in the world frame (for ``Body.support``)."""
     out = np.empty(3)
-    px, py, pz = support_world(row, verts, d[0], d[1], d[2])
+    px, py, pz = support_world(_tup(row), verts, d[0], d[1], d[2])
     n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     r = row[RAD] / n if n > 0.0 else 0.0
     out[0] = px + r * d[0]
@@ -366,9 +441,31 @@ def shape_support(code, params, verts, d):
 
 
 # ---- signed-volumes sub-algorithm (Montanari, Petrinic & Barbieri 2017) -------------------------
-# The simplex lives in S[:, 0:3] (Minkowski-difference points w = a - b), S[:, 3:6] (a) and
-# S[:, 6:9] (b). Each sub-routine writes barycentric weights into ``lam`` (aligned with the rows
-# of S) and returns the bit mask of the rows that support the closest point.
+# Pure scalar functions (points as coordinates, results as tuples): no array crosses a call, so
+# numba emits no reference counting on the hot path. Each returns the bit mask of the input
+# points that support the closest point to the origin, and the barycentric weights.
+
+
+@njit(**_JIT)
+def _s1d(p1x, p1y, p1z, p2x, p2y, p2z):
+    """Closest point to the origin on the segment ``P1 P2``: the seed paper's eqs (2)-(6).
+
+    ``P = P1 + u (P2 - P1)`` (eq 2) with ``(0 - P)·(P2 - P1) = 0`` (eqs 3-4) gives
+    ``u = (|P1|² - P1·P2) / |P2 - P1|²`` (eq 5), here in 3-D and evaluated as the equal
+    ``-P1·(P2 - P1) / |P2 - P1|²``, which does not cancel when ``P1 ≈ P2``. ``u`` is clamped to
+    ``[0, 1]``: outside it the closest point is an end point and the other point is dropped.
+    Returns ``(mask, l1, l2)``, bit 0 for ``P1``, bit 1 for ``P2``.
+    """
+    ex = p2x - p1x
+    ey = p2y - p1y
+    ez = p2z - p1z
+    ee = ex * ex + ey * ey + ez * ez
+    u = -(p1x * ex + p1y * ey + p1z * ez) / ee if ee > 0.0 else 1.0
+    if u >= 1.0:
+        return 2, 0.0, 1.0
+    if not u > 0.0:
+        return 1, 1.0, 0.0
+    return 3, 1.0 - u, u
 
 
 @njit(inline="always", **_JIT)
@@ -376,119 +473,77 @@ def _same_sign(a, b):
     return (a > 0.0 and b > 0.0) or (a < 0.0 and b < 0.0)
 
 
-@njit(**_JIT)
-def _s1d(S, i, j, lam):
-    """Closest point to the origin on the segment ``S[i] S[j]``: the seed paper's eqs (2)-(6).
-
-    ``P = P1 + u (P2 - P1)`` (eq 2) with ``(0 - P)·(P2 - P1) = 0`` (eqs 3-4) gives
-    ``u = (|P1|² - P1·P2) / |P2 - P1|²`` (eq 5), here in 3-D and evaluated as the equal
-    ``-P1·(P2 - P1) / |P2 - P1|²``, which does not cancel when ``P1 ≈ P2``. ``u`` is clamped to
-    ``[0, 1]``: outside it the closest point is an end point and the other vertex is dropped.
-    """
-    for k in range(4):
-        lam[k] = 0.0
-    p1x = S[i, 0]
-    p1y = S[i, 1]
-    p1z = S[i, 2]
-    ex = S[j, 0] - p1x
-    ey = S[j, 1] - p1y
-    ez = S[j, 2] - p1z
-    ee = ex * ex + ey * ey + ez * ez
-    u = -(p1x * ex + p1y * ey + p1z * ez) / ee if ee > 0.0 else 1.0
-    if u >= 1.0:
-        lam[j] = 1.0
-        return 1 << j
-    if not u > 0.0:
-        lam[i] = 1.0
-        return 1 << i
-    lam[i] = 1.0 - u
-    lam[j] = u
-    return (1 << i) | (1 << j)
-
-
 @njit(inline="always", **_JIT)
-def _norm2(S, lam):
-    x = lam[0] * S[0, 0] + lam[1] * S[1, 0] + lam[2] * S[2, 0] + lam[3] * S[3, 0]
-    y = lam[0] * S[0, 1] + lam[1] * S[1, 1] + lam[2] * S[2, 1] + lam[3] * S[3, 1]
-    z = lam[0] * S[0, 2] + lam[1] * S[1, 2] + lam[2] * S[2, 2] + lam[3] * S[3, 2]
+def _d2_2(l1, l2, p1x, p1y, p1z, p2x, p2y, p2z):
+    x = l1 * p1x + l2 * p2x
+    y = l1 * p1y + l2 * p2y
+    z = l1 * p1z + l2 * p2z
     return x * x + y * y + z * z
 
 
 @njit(**_JIT)
-def _best_edge(S, i, j, mask_best, best, lam, tmp):
-    m = _s1d(S, i, j, tmp)
-    d2 = _norm2(S, tmp)
-    if d2 < best:
-        for k in range(4):
-            lam[k] = tmp[k]
-        return m, d2
-    return mask_best, best
+def _s2d_edges(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, e23, e13, e12):
+    """Best of the selected triangle edges (``e23``: edge P2P3, ...); returns mask, weights."""
+    best = np.inf
+    m = 0
+    l1 = l2 = l3 = 0.0
+    if e23:
+        mm, a, b = _s1d(p2x, p2y, p2z, p3x, p3y, p3z)
+        d2 = _d2_2(a, b, p2x, p2y, p2z, p3x, p3y, p3z)
+        if d2 < best:
+            best, m, l1, l2, l3 = d2, mm << 1, 0.0, a, b
+    if e13:
+        mm, a, b = _s1d(p1x, p1y, p1z, p3x, p3y, p3z)
+        d2 = _d2_2(a, b, p1x, p1y, p1z, p3x, p3y, p3z)
+        if d2 < best:
+            best, m, l1, l2, l3 = d2, (mm & 1) | ((mm & 2) << 1), a, 0.0, b
+    if e12:
+        mm, a, b = _s1d(p1x, p1y, p1z, p2x, p2y, p2z)
+        d2 = _d2_2(a, b, p1x, p1y, p1z, p2x, p2y, p2z)
+        if d2 < best:
+            best, m, l1, l2, l3 = d2, mm, a, b, 0.0
+    return m, l1, l2, l3
 
 
 @njit(**_JIT)
-def _s2d(S, i, j, k, lam, tmp):
-    """Closest point on the triangle ``S[i] S[j] S[k]`` (signed areas, projected on the plane
-    where the triangle's area is largest)."""
-    s1x, s1y, s1z = S[i, 0], S[i, 1], S[i, 2]
-    s2x, s2y, s2z = S[j, 0], S[j, 1], S[j, 2]
-    s3x, s3y, s3z = S[k, 0], S[k, 1], S[k, 2]
-    ux, uy, uz = s2x - s1x, s2y - s1y, s2z - s1z
-    vx, vy, vz = s3x - s1x, s3y - s1y, s3z - s1z
+def _s2d(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z):
+    """Closest point on the triangle ``P1 P2 P3`` (signed areas, projected on the coordinate
+    plane where the triangle's area is largest). Returns ``(mask, l1, l2, l3)``."""
+    ux, uy, uz = p2x - p1x, p2y - p1y, p2z - p1z
+    vx, vy, vz = p3x - p1x, p3y - p1y, p3z - p1z
     nx = uy * vz - uz * vy
     ny = uz * vx - ux * vz
     nz = ux * vy - uy * vx
-    ax, ay, az = abs(nx), abs(ny), abs(nz)
     nn = nx * nx + ny * ny + nz * nz
     if not nn > 0.0:
         # collinear (or coincident) points: the closest point is on one of the edges
-        m, best = _best_edge(S, i, j, 0, np.inf, lam, tmp)
-        m, best = _best_edge(S, i, k, m, best, lam, tmp)
-        m, best = _best_edge(S, j, k, m, best, lam, tmp)
-        return m
-    t = (s1x * nx + s1y * ny + s1z * nz) / nn
+        return _s2d_edges(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, True, True, True)
+    t = (p1x * nx + p1y * ny + p1z * nz) / nn
     px, py, pz = t * nx, t * ny, t * nz
-    # 2-D coordinates on the axes (a, b) = (J+1, J+2) cyclic, J the axis of the largest |n_J|,
-    # so that the projected signed areas add up to n_J.
+    # 2-D coordinates on the axes (J+1, J+2) cyclic, J the axis of the largest |n_J|, so that
+    # the projected signed areas add up to n_J.
+    ax, ay, az = abs(nx), abs(ny), abs(nz)
     if ax >= ay and ax >= az:
         mu = nx
-        a1, b1, a2, b2, a3, b3, pa, pb = s1y, s1z, s2y, s2z, s3y, s3z, py, pz
+        a1, b1, a2, b2, a3, b3, pa, pb = p1y, p1z, p2y, p2z, p3y, p3z, py, pz
     elif ay >= az:
         mu = ny
-        a1, b1, a2, b2, a3, b3, pa, pb = s1z, s1x, s2z, s2x, s3z, s3x, pz, px
+        a1, b1, a2, b2, a3, b3, pa, pb = p1z, p1x, p2z, p2x, p3z, p3x, pz, px
     else:
         mu = nz
-        a1, b1, a2, b2, a3, b3, pa, pb = s1x, s1y, s2x, s2y, s3x, s3y, px, py
-    c1 = (a2 - pa) * (b3 - pb) - (b2 - pb) * (a3 - pa)  # area(p, s2, s3): weight of s1
-    c2 = (a3 - pa) * (b1 - pb) - (b3 - pb) * (a1 - pa)  # area(p, s3, s1): weight of s2
-    c3 = (a1 - pa) * (b2 - pb) - (b1 - pb) * (a2 - pa)  # area(p, s1, s2): weight of s3
-    if _same_sign(c1, mu) and _same_sign(c2, mu) and _same_sign(c3, mu):
-        for q in range(4):
-            lam[q] = 0.0
+        a1, b1, a2, b2, a3, b3, pa, pb = p1x, p1y, p2x, p2y, p3x, p3y, px, py
+    c1 = (a2 - pa) * (b3 - pb) - (b2 - pb) * (a3 - pa)  # area(p, P2, P3): weight of P1
+    c2 = (a3 - pa) * (b1 - pb) - (b3 - pb) * (a1 - pa)  # area(p, P3, P1): weight of P2
+    c3 = (a1 - pa) * (b2 - pb) - (b1 - pb) * (a2 - pa)  # area(p, P1, P2): weight of P3
+    s1 = _same_sign(c1, mu)
+    s2 = _same_sign(c2, mu)
+    s3 = _same_sign(c3, mu)
+    if s1 and s2 and s3:
         csum = c1 + c2 + c3
-        lam[i] = c1 / csum
-        lam[j] = c2 / csum
-        lam[k] = c3 / csum
-        return (1 << i) | (1 << j) | (1 << k)
-    m = 0
-    best = np.inf
-    if not _same_sign(c1, mu):
-        m, best = _best_edge(S, j, k, m, best, lam, tmp)
-    if not _same_sign(c2, mu):
-        m, best = _best_edge(S, i, k, m, best, lam, tmp)
-    if not _same_sign(c3, mu):
-        m, best = _best_edge(S, i, j, m, best, lam, tmp)
-    return m
-
-
-@njit(**_JIT)
-def _best_face(S, i, j, k, mask_best, best, lam, tmp, tmp2):
-    m = _s2d(S, i, j, k, tmp, tmp2)
-    d2 = _norm2(S, tmp)
-    if d2 < best:
-        for q in range(4):
-            lam[q] = tmp[q]
-        return m, d2
-    return mask_best, best
+        return 7, c1 / csum, c2 / csum, c3 / csum
+    return _s2d_edges(
+        p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, not s1, not s2, not s3
+    )  # fmt: skip
 
 
 @njit(inline="always", **_JIT)
@@ -496,76 +551,69 @@ def _det3(ax, ay, az, bx, by, bz, cx, cy, cz):
     return ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
 
 
+@njit(inline="always", **_JIT)
+def _d2_3(l1, l2, l3, p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z):
+    x = l1 * p1x + l2 * p2x + l3 * p3x
+    y = l1 * p1y + l2 * p2y + l3 * p3y
+    z = l1 * p1z + l2 * p2z + l3 * p3z
+    return x * x + y * y + z * z
+
+
 @njit(**_JIT)
-def _s3d(S, lam, tmp, tmp2):
-    """Closest point on the tetrahedron ``S[0..3]`` (signed volumes); mask 15 = origin inside."""
-    s1x, s1y, s1z = S[0, 0], S[0, 1], S[0, 2]
-    e2x, e2y, e2z = S[1, 0] - s1x, S[1, 1] - s1y, S[1, 2] - s1z
-    e3x, e3y, e3z = S[2, 0] - s1x, S[2, 1] - s1y, S[2, 2] - s1z
-    e4x, e4y, e4z = S[3, 0] - s1x, S[3, 1] - s1y, S[3, 2] - s1z
+def _s3d(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, p4x, p4y, p4z):
+    """Closest point on the tetrahedron ``P1..P4`` (signed volumes); mask 15 = origin inside.
+    Returns ``(mask, l1, l2, l3, l4)``."""
+    e2x, e2y, e2z = p2x - p1x, p2y - p1y, p2z - p1z
+    e3x, e3y, e3z = p3x - p1x, p3y - p1y, p3z - p1z
+    e4x, e4y, e4z = p4x - p1x, p4y - p1y, p4z - p1z
     det = _det3(e2x, e2y, e2z, e3x, e3y, e3z, e4x, e4y, e4z)
     # weight of vertex q: volume of the tetrahedron with vertex q replaced by the origin
-    c2 = _det3(-s1x, -s1y, -s1z, e3x, e3y, e3z, e4x, e4y, e4z)
-    c3 = _det3(e2x, e2y, e2z, -s1x, -s1y, -s1z, e4x, e4y, e4z)
-    c4 = _det3(e2x, e2y, e2z, e3x, e3y, e3z, -s1x, -s1y, -s1z)
+    c2 = _det3(-p1x, -p1y, -p1z, e3x, e3y, e3z, e4x, e4y, e4z)
+    c3 = _det3(e2x, e2y, e2z, -p1x, -p1y, -p1z, e4x, e4y, e4z)
+    c4 = _det3(e2x, e2y, e2z, e3x, e3y, e3z, -p1x, -p1y, -p1z)
     c1 = det - c2 - c3 - c4
-    if det != 0.0 and (
-        _same_sign(c1, det) and _same_sign(c2, det) and _same_sign(c3, det) and _same_sign(c4, det)
-    ):
-        lam[0] = c1 / det
-        lam[1] = c2 / det
-        lam[2] = c3 / det
-        lam[3] = c4 / det
-        return 15
+    s1 = _same_sign(c1, det)
+    s2 = _same_sign(c2, det)
+    s3 = _same_sign(c3, det)
+    s4 = _same_sign(c4, det)
+    if det != 0.0 and s1 and s2 and s3 and s4:
+        return 15, c1 / det, c2 / det, c3 / det, c4 / det
     flat = det == 0.0
-    m = 0
     best = np.inf
-    if flat or not _same_sign(c1, det):
-        m, best = _best_face(S, 1, 2, 3, m, best, lam, tmp, tmp2)
-    if flat or not _same_sign(c2, det):
-        m, best = _best_face(S, 0, 2, 3, m, best, lam, tmp, tmp2)
-    if flat or not _same_sign(c3, det):
-        m, best = _best_face(S, 0, 1, 3, m, best, lam, tmp, tmp2)
-    if flat or not _same_sign(c4, det):
-        m, best = _best_face(S, 0, 1, 2, m, best, lam, tmp, tmp2)
-    return m
-
-
-@njit(**_JIT)
-def _subalgorithm(S, n, lam, tmp, tmp2):
-    """Reduce the simplex ``S[:n]`` to the support set of its closest point to the origin;
-    returns the new size (rows compacted, ``lam`` aligned with them)."""
-    if n == 1:
-        lam[0] = 1.0
-        lam[1] = 0.0
-        lam[2] = 0.0
-        lam[3] = 0.0
-        return 1
-    if n == 2:
-        mask = _s1d(S, 0, 1, lam)
-    elif n == 3:
-        mask = _s2d(S, 0, 1, 2, lam, tmp)
-    else:
-        mask = _s3d(S, lam, tmp, tmp2)
     m = 0
-    for i in range(n):
-        if mask & (1 << i):
-            if m != i:
-                for c in range(9):
-                    S[m, c] = S[i, c]
-            lam[m] = lam[i]
-            m += 1
-    for i in range(m, 4):
-        lam[i] = 0.0
-    return m
+    l1 = l2 = l3 = l4 = 0.0
+    if flat or not s1:
+        mm, a, b, c = _s2d(p2x, p2y, p2z, p3x, p3y, p3z, p4x, p4y, p4z)
+        d2 = _d2_3(a, b, c, p2x, p2y, p2z, p3x, p3y, p3z, p4x, p4y, p4z)
+        if d2 < best:
+            best, m, l1, l2, l3, l4 = d2, mm << 1, 0.0, a, b, c
+    if flat or not s2:
+        mm, a, b, c = _s2d(p1x, p1y, p1z, p3x, p3y, p3z, p4x, p4y, p4z)
+        d2 = _d2_3(a, b, c, p1x, p1y, p1z, p3x, p3y, p3z, p4x, p4y, p4z)
+        if d2 < best:
+            best, m, l1, l2, l3, l4 = d2, (mm & 1) | ((mm & 6) << 1), a, 0.0, b, c
+    if flat or not s3:
+        mm, a, b, c = _s2d(p1x, p1y, p1z, p2x, p2y, p2z, p4x, p4y, p4z)
+        d2 = _d2_3(a, b, c, p1x, p1y, p1z, p2x, p2y, p2z, p4x, p4y, p4z)
+        if d2 < best:
+            best, m, l1, l2, l3, l4 = d2, (mm & 3) | ((mm & 4) << 1), a, b, 0.0, c
+    if flat or not s4:
+        mm, a, b, c = _s2d(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z)
+        d2 = _d2_3(a, b, c, p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z)
+        if d2 < best:
+            best, m, l1, l2, l3, l4 = d2, mm, a, b, c, 0.0
+    return m, l1, l2, l3, l4
 
 
 # ---- GJK ---------------------------------------------------------------------------------------
 
 
 @njit(**_JIT)
-def gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res):
+def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
     """GJK on the cores (Gilbert, Johnson & Keerthi 1988) with the signed-volumes sub-algorithm.
+
+    ``ra``, ``rb``: packed rows as tuples; ``va``, ``vb``: vertex arrays. ``S`` (4, 9) holds the
+    simplex (Minkowski-difference point w = a - b, then a, then b), ``lam`` (4,) its weights.
 
     Terminates when the duality gap ``|v| - v·w/|v|`` (upper bound ``|v|`` minus the lower bound
     from the support point ``w``) is ``<= tol`` [m], when the origin is enclosed (``|v|`` below
@@ -584,8 +632,8 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res):
     dx, dy, dz = ta0 - tb0, ta1 - tb1, ta2 - tb2
     if dx == 0.0 and dy == 0.0 and dz == 0.0:
         dx = 1.0
-    ax, ay, az = support_world(ra, va, -dx, -dy, -dz)
-    bx, by, bz = support_world(rb, vb, dx, dy, dz)
+    ax, ay, az = _support_world_inl(ra, va, -dx, -dy, -dz)
+    bx, by, bz = _support_world_inl(rb, vb, dx, dy, dz)
     S[0, 0] = ax - bx
     S[0, 1] = ay - by
     S[0, 2] = az - bz
@@ -611,8 +659,8 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res):
             status = ST_CONVERGED
             break
         it += 1
-        ax, ay, az = support_world(ra, va, -vx, -vy, -vz)
-        bx, by, bz = support_world(rb, vb, vx, vy, vz)
+        ax, ay, az = _support_world_inl(ra, va, -vx, -vy, -vz)
+        bx, by, bz = _support_world_inl(rb, vb, vx, vy, vz)
         wx, wy, wz = ax - bx, ay - by, az - bz
         vw = vx * wx + vy * wy + vz * wz
         gap = vv - vw  # = |v| (|v| - lower bound)
@@ -628,12 +676,6 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res):
             # round-off when the gap is within the noise floor, else the sub-algorithm stalled.
             status = ST_CONVERGED if gap <= floor * math.sqrt(vv) else ST_DEGENERATE
             break
-        # keep the current simplex in case the new one is (numerically) worse
-        for i in range(n):
-            for c in range(9):
-                Sbak[i, c] = S[i, c]
-            lbak[i] = lam[i]
-        nbak = n
         S[n, 0] = wx
         S[n, 1] = wy
         S[n, 2] = wz
@@ -643,31 +685,59 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res):
         S[n, 6] = bx
         S[n, 7] = by
         S[n, 8] = bz
-        n = _subalgorithm(S, n + 1, lam, tmp, tmp2)
-        if n == 4:
+        if n == 1:
+            mask, l0, l1 = _s1d(S[0, 0], S[0, 1], S[0, 2], wx, wy, wz)
+            l2 = l3 = 0.0
+        elif n == 2:
+            mask, l0, l1, l2 = _s2d(
+                S[0, 0], S[0, 1], S[0, 2], S[1, 0], S[1, 1], S[1, 2], wx, wy, wz
+            )  # fmt: skip
+            l3 = 0.0
+        else:
+            mask, l0, l1, l2, l3 = _s3d(
+                S[0, 0], S[0, 1], S[0, 2], S[1, 0], S[1, 1], S[1, 2],
+                S[2, 0], S[2, 1], S[2, 2], wx, wy, wz,
+            )  # fmt: skip
+        nvx = (
+            l0 * S[0, 0] + l1 * S[1, 0] + l2 * S[2, 0] + l3 * S[3, 0]
+            if n == 3
+            else (l0 * S[0, 0] + l1 * S[1, 0] + (l2 * S[2, 0] if n == 2 else 0.0))
+        )
+        nvy = (
+            l0 * S[0, 1] + l1 * S[1, 1] + l2 * S[2, 1] + l3 * S[3, 1]
+            if n == 3
+            else (l0 * S[0, 1] + l1 * S[1, 1] + (l2 * S[2, 1] if n == 2 else 0.0))
+        )
+        nvz = (
+            l0 * S[0, 2] + l1 * S[1, 2] + l2 * S[2, 2] + l3 * S[3, 2]
+            if n == 3
+            else (l0 * S[0, 2] + l1 * S[1, 2] + (l2 * S[2, 2] if n == 2 else 0.0))
+        )
+        nvv = nvx * nvx + nvy * nvy + nvz * nvz
+        if mask == 15:
             inside = 1
             status = ST_CONVERGED
+            n = 4
+            lam[0], lam[1], lam[2], lam[3] = l0, l1, l2, l3
             vv = 0.0
             break
-        nvx = lam[0] * S[0, 0] + lam[1] * S[1, 0] + lam[2] * S[2, 0] + lam[3] * S[3, 0]
-        nvy = lam[0] * S[0, 1] + lam[1] * S[1, 1] + lam[2] * S[2, 1] + lam[3] * S[3, 1]
-        nvz = lam[0] * S[0, 2] + lam[1] * S[1, 2] + lam[2] * S[2, 2] + lam[3] * S[3, 2]
-        nvv = nvx * nvx + nvy * nvy + nvz * nvz
         if not nvv < vv:
-            # no decrease: round-off has the last word; restore the better simplex
-            n = nbak
-            for i in range(n):
-                for c in range(9):
-                    S[i, c] = Sbak[i, c]
-                lam[i] = lbak[i]
-            for i in range(n, 4):
-                lam[i] = 0.0
-            status = (
-                ST_CONVERGED
-                if gap <= floor * math.sqrt(vv) + tol * math.sqrt(vv)
-                else (ST_DEGENERATE)
-            )
+            # no decrease: round-off has the last word; keep the previous (better) simplex
+            status = ST_CONVERGED if gap <= (floor + tol) * math.sqrt(vv) else ST_DEGENERATE
             break
+        # compact the simplex to the support set
+        ls = (l0, l1, l2, l3)
+        m = 0
+        for i in range(n + 1):
+            if mask & (1 << i):
+                if m != i:
+                    for c in range(9):
+                        S[m, c] = S[i, c]
+                lam[m] = ls[i]
+                m += 1
+        for i in range(m, 4):
+            lam[i] = 0.0
+        n = m
         vx, vy, vz, vv = nvx, nvy, nvz, nvv
     if not inside and vv <= floor2:
         inside = 1
@@ -695,7 +765,7 @@ def _witnesses(S, lam, n, out):
 # ---- EPA ---------------------------------------------------------------------------------------
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _face_plane(V, fv, fn, f, ref_normal_face):
     """Unit normal and plane offset of face ``f``; a zero-area face borrows the normal of
     ``ref_normal_face`` (its neighbour) and gets offset +inf so it is never the closest."""
@@ -729,7 +799,7 @@ def _face_plane(V, fv, fn, f, ref_normal_face):
     return False
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _add_vertex(ra, va, rb, vb, V, nv, dx, dy, dz):
     ax, ay, az = support_world(ra, va, dx, dy, dz)
     bx, by, bz = support_world(rb, vb, -dx, -dy, -dz)
@@ -778,22 +848,23 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
     """
     maxv = maxit + 8
     maxf = 2 * maxv + 8
-    V = np.empty((maxv, 9))
-    fv = np.empty((maxf, 3), dtype=np.int64)
-    fadj = np.empty((maxf, 3), dtype=np.int64)
-    fadje = np.empty((maxf, 3), dtype=np.int64)
-    fn = np.empty((maxf, 4))
-    alive = np.zeros(maxf, dtype=np.bool_)
-    freelist = np.empty(maxf, dtype=np.int64)
-    stack_f = np.empty(3 * maxf + 8, dtype=np.int64)
-    stack_e = np.empty(3 * maxf + 8, dtype=np.int64)
-    hz_f = np.empty(3 * maxf + 8, dtype=np.int64)
-    hz_e = np.empty(3 * maxf + 8, dtype=np.int64)
-    newf = np.empty(3 * maxf + 8, dtype=np.int64)
-    tri = np.zeros((4, 9))
-    tl = np.zeros(4)
-    tt = np.zeros(4)
-
+    nst = 3 * maxf + 8
+    # two allocations, carved into views (each allocation costs ~50-100 ns)
+    fblock = np.empty(maxv * 9 + maxf * 4)
+    V = fblock[: maxv * 9].reshape((maxv, 9))
+    fn = fblock[maxv * 9 :].reshape((maxf, 4))
+    iblock = np.empty(maxf * 10 + 6 * nst, dtype=np.int64)
+    fv = iblock[: 3 * maxf].reshape((maxf, 3))
+    fadj = iblock[3 * maxf : 6 * maxf].reshape((maxf, 3))
+    fadje = iblock[6 * maxf : 9 * maxf].reshape((maxf, 3))
+    alive = iblock[9 * maxf : 10 * maxf]
+    o = 10 * maxf
+    freelist = iblock[o : o + nst]
+    stack_f = iblock[o + nst : o + 2 * nst]
+    stack_e = iblock[o + 2 * nst : o + 3 * nst]
+    hz_f = iblock[o + 3 * nst : o + 4 * nst]
+    hz_e = iblock[o + 4 * nst : o + 5 * nst]
+    newf = iblock[o + 5 * nst : o + 6 * nst]
     for i in range(n):
         for c in range(9):
             V[i, c] = S[i, c]
@@ -1054,21 +1125,35 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
         d = 0.0
     # barycentric weights of the projection d*n on the face, by the signed-areas routine on
     # the translated triangle (robust when the projection falls on an edge)
-    for q in range(3):
-        k = fv[f, q]
-        tri[q, 0] = V[k, 0] - d * nx
-        tri[q, 1] = V[k, 1] - d * ny
-        tri[q, 2] = V[k, 2] - d * nz
-    for q in range(4):
-        tl[q] = 0.0
-    _s2d(tri, 0, 1, 2, tl, tt)
+    px, py, pz = d * nx, d * ny, d * nz
+    # Coplanar faces tie for the nearest plane (a box face is two triangles) and the projection
+    # of the origin may lie in the neighbour: take the near-tied face that contains it.
+    bestd2 = np.inf
+    l0 = l1 = l2 = 0.0
+    i0 = i1 = i2 = 0
+    for g in range(nf):
+        if (
+            not alive[g]
+            or (g != f
+            and (fn[g, 3] - d > eps or fn[g, 0] * nx + fn[g, 1] * ny + fn[g, 2] * nz < 1.0 - 1e-9))
+        ):
+            continue
+        j0, j1, j2 = fv[g, 0], fv[g, 1], fv[g, 2]
+        _, m0, m1, m2 = _s2d(
+            V[j0, 0] - px, V[j0, 1] - py, V[j0, 2] - pz,
+            V[j1, 0] - px, V[j1, 1] - py, V[j1, 2] - pz,
+            V[j2, 0] - px, V[j2, 1] - py, V[j2, 2] - pz,
+        )  # fmt: skip
+        qx = m0 * V[j0, 0] + m1 * V[j1, 0] + m2 * V[j2, 0] - px
+        qy = m0 * V[j0, 1] + m1 * V[j1, 1] + m2 * V[j2, 1] - py
+        qz = m0 * V[j0, 2] + m1 * V[j1, 2] + m2 * V[j2, 2] - pz
+        q2 = qx * qx + qy * qy + qz * qz
+        if q2 < bestd2:
+            bestd2 = q2
+            l0, l1, l2, i0, i1, i2 = m0, m1, m2, j0, j1, j2
     for c in range(3):
-        wa = 0.0
-        wb = 0.0
-        for q in range(3):
-            k = fv[f, q]
-            wa += tl[q] * V[k, 3 + c]
-            wb += tl[q] * V[k, 6 + c]
+        wa = l0 * V[i0, 3 + c] + l1 * V[i1, 3 + c] + l2 * V[i2, 3 + c]
+        wb = l0 * V[i0, 6 + c] + l1 * V[i1, 6 + c] + l2 * V[i2, 6 + c]
         res[4 + c] = wa
         res[7 + c] = wb
     res[0] = d
@@ -1260,7 +1345,7 @@ def _sphere_box(rs, rbox, pen, flip, out):
 # ---- one pair ------------------------------------------------------------------------------
 
 
-WS = 4 * 9 + 4 + 4 + 4 + 4 * 9 + 4 + 8 + 12
+WS = 64
 
 
 @njit(**_JIT)
@@ -1281,13 +1366,9 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
             return
     S = ws[0:36].reshape((4, 9))
     lam = ws[36:40]
-    tmp = ws[40:44]
-    tmp2 = ws[44:48]
-    Sbak = ws[48:84].reshape((4, 9))
-    lbak = ws[84:88]
-    res = ws[88:96]
-    epares = ws[96:108]
-    n = gjk(ra, va, rb, vb, tol, maxit, S, lam, tmp, tmp2, Sbak, lbak, res)
+    res = ws[40:48]
+    epares = ws[48:60]
+    n = gjk(ra, va, rb, vb, tol, maxit, S, lam, res)
     dcore = res[0]
     status = int(res[1])
     git = int(res[2])
@@ -1345,7 +1426,7 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
 def pair(ra, va, rb, vb, tol, maxit, flags, out):
     """Entry point for one pair from Python (``out``: float64 array of ``OUT`` entries)."""
     ws = np.empty(WS)
-    pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws)
+    pair_into(_tup(ra), va, _tup(rb), vb, tol, maxit, flags, out, ws)
 
 
 # ---- scene ---------------------------------------------------------------------------------
@@ -1393,11 +1474,12 @@ def scene(ra, va, rows, verts, tol, maxit, flags, max_distance, out, done):
     """
     n = rows.shape[0]
     ws = np.empty(WS)
+    rt = _tup(ra)
     nevaluated = 0
     best = np.inf
     if max_distance < 0.0:
         for i in range(n):
-            pair_into(ra, va, rows[i], verts, tol, maxit, flags, out[i], ws)
+            pair_into(rt, va, _tup(rows[i]), verts, tol, maxit, flags, out[i], ws)
             done[i] = 1
         nevaluated = n
     else:
@@ -1407,7 +1489,7 @@ def scene(ra, va, rows, verts, tol, maxit, flags, max_distance, out, done):
         for i in range(n):
             lb = _aabb_gap(ra, rows, i)
             if lb <= max_distance:
-                pair_into(ra, va, rows[i], verts, tol, maxit, flags, out[i], ws)
+                pair_into(rt, va, _tup(rows[i]), verts, tol, maxit, flags, out[i], ws)
                 done[i] = 1
                 nevaluated += 1
                 if out[i, O_DIST] < best:
@@ -1423,7 +1505,7 @@ def scene(ra, va, rows, verts, tol, maxit, flags, max_distance, out, done):
             m = nrest
             while m > 0 and keys[0] <= best:
                 i = ids[0]
-                pair_into(ra, va, rows[i], verts, tol, maxit, flags, out[i], ws)
+                pair_into(rt, va, _tup(rows[i]), verts, tol, maxit, flags, out[i], ws)
                 done[i] = 2  # evaluated for the bound only (distance > max_distance)
                 nevaluated += 1
                 if out[i, O_DIST] < best:

@@ -23,15 +23,17 @@ from core.errors import InvalidInput
 from core.geometry import _kernels as _k
 from core.geometry.shapes import Shape
 
+# writeable on purpose: numba compiles one signature per read-only flag combination
 _IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
-_IDENTITY_QUAT.setflags(write=False)
 _EYE = np.eye(3)
-_EYE.setflags(write=False)
 _f64 = np.float64
 _asc = np.ascontiguousarray
 _empty = np.empty
 _ROW = _k.ROW
-_pack = _k.pack_body
+_pack_rigid = _k.pack_rigid
+_pack_full = _k.pack_full
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
 _POSITION_SHAPES = ((3,), (2,))
 _QUAT_SHAPES = ((4,),)
 
@@ -47,8 +49,22 @@ def _array(value: ArrayLike, name: str, shapes: tuple[tuple[int, ...], ...]) -> 
     return x
 
 
+def _canonical(position: ArrayLike, quat: ArrayLike, margin: object) -> tuple:
+    """Convert the pose arguments to the kernels' types (C-contiguous float64, float)."""
+    p = _array(position, "position", _POSITION_SHAPES)
+    q = _array(quat, "quat_xyzw", _QUAT_SHAPES)
+    try:
+        m = float(margin)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"margin must be a number [m], got {margin!r}", loc=("margin",)
+        ) from None
+    return p, q, m
+
+
 def _pack_error(code: int, position, quat, linear, margin) -> InvalidInput:
     """Turn the kernel's status code into a message naming the field, the value and the bound."""
+    position, quat, margin = _canonical(position, quat, margin)  # raises for a wrong shape
     if code == 1:
         p = np.asarray(position, dtype=_f64)
         i = int(np.argmax(~(np.abs(p) <= cv.MAX_LENGTH)))
@@ -121,37 +137,48 @@ class Body:
         margin: float = 0.0,
     ) -> None:
         try:
-            code = shape._code  # type: ignore[union-attr]
-            params = shape._params  # type: ignore[union-attr]
+            row = shape._template.copy()  # type: ignore[union-attr]
             verts = shape._verts  # type: ignore[union-attr]
+            has_vertices = shape._has_vertices  # type: ignore[union-attr]
         except AttributeError:
             raise InvalidInput(
                 f"shape must be a core.geometry shape, got {type(shape).__name__}", loc=("shape",)
             ) from None
-        p = _array(position, "position", _POSITION_SHAPES)
-        q = _IDENTITY_QUAT if quat_xyzw is None else _array(quat_xyzw, "quat_xyzw", _QUAT_SHAPES)
-        if linear is None:
-            lin = _EYE
-            has_linear = False
+        q = _IDENTITY_QUAT if quat_xyzw is None else quat_xyzw
+        if linear is None and not has_vertices:
+            # hot path: arrays of the compiled signature go straight to the kernel
+            if (
+                type(position) is _ndarray
+                and type(q) is _ndarray
+                and type(margin) is float
+                and position.dtype is _F64
+                and q.dtype is _F64
+            ):
+                try:
+                    status = _pack_rigid(row, position, q, margin)
+                except Exception:
+                    # numba refuses them once warm-up froze the kernel; convert and retry
+                    position, q, margin = _canonical(position, q, margin)
+                    status = _pack_rigid(row, position, q, margin)
+            else:
+                position, q, margin = _canonical(position, q, margin)
+                status = _pack_rigid(row, position, q, margin)
+            lin = None
         else:
-            lin = _array(linear, "linear", ((3, 3),))
-            has_linear = True
-        try:
-            m = float(margin)
-        except (TypeError, ValueError):
-            raise InvalidInput(
-                f"margin must be a number [m], got {margin!r}", loc=("margin",)
-            ) from None
-        row = _empty(_ROW)
-        status = _pack(code, params, verts, p, q, lin, has_linear, m, row)
+            position, q, margin = _canonical(position, q, margin)
+            if linear is None:
+                lin = None
+                status = _pack_full(row, verts, position, q, _EYE, False, margin)
+            else:
+                lin = _array(linear, "linear", ((3, 3),)).copy()
+                status = _pack_full(row, verts, position, q, lin, True, margin)
         if status:
-            raise _pack_error(status, p, q, lin, m)
-        row.setflags(write=False)
+            raise _pack_error(status, position, q, lin, margin)
         self._shape = shape
         self._row = row
         self._verts = verts
-        self._linear = None if linear is None else lin.copy()
-        self._margin = m
+        self._linear = lin
+        self._margin = margin
 
     # -- read-only views -----------------------------------------------------------------------
     @property

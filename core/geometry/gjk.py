@@ -139,7 +139,36 @@ class DistanceResult:
     iterations: int
     status: str
 
+    # Results from the kernels are built lazily from their packed array (``_out``): the fields
+    # appear in the instance ``__dict__`` on first access. That keeps the per-query overhead
+    # from Python at a fraction of a microsecond; to the reader it is a plain frozen dataclass.
+    def __getattr__(self, name: str) -> object:
+        d = self.__dict__
+        out = d.get("_out")
+        if out is None or name not in _FIELDS:
+            raise AttributeError(name)
+        if name in _ARRAY_FIELDS:
+            i = _ARRAY_FIELDS[name]
+            value = out[i : i + 3]
+            d[name] = value
+            return value
+        o = out[:14].tolist()
+        d["distance"] = o[0]
+        d["colliding"] = o[13] != 0.0
+        d["penetration_depth"] = o[1]
+        d["iterations"] = int(o[11])
+        d["status"] = STATUSES[int(o[12])]
+        return d[name]
 
+    def __getstate__(self) -> dict[str, object]:
+        return {f: getattr(self, f) for f in _FIELDS}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+
+
+_FIELDS = frozenset(DistanceResult.__dataclass_fields__)
+_ARRAY_FIELDS = {"witness_a": 2, "witness_b": 5, "normal": 8}
 _new = object.__new__
 _empty = np.empty
 _OUT = _k.OUT
@@ -147,18 +176,8 @@ _pair = _k.pair
 
 
 def _result(out: NDArray[np.float64]) -> DistanceResult:
-    o = out.tolist()
     r = _new(DistanceResult)
-    r.__dict__.update(
-        distance=o[0],
-        colliding=o[13] != 0.0,
-        penetration_depth=o[1],
-        witness_a=out[2:5],
-        witness_b=out[5:8],
-        normal=out[8:11],
-        iterations=int(o[11]),
-        status=STATUSES[int(o[12])],
-    )
+    r.__dict__["_out"] = out
     return r
 
 

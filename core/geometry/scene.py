@@ -34,7 +34,6 @@ from core.geometry.body import Body
 from core.geometry.gjk import (
     DEFAULT_MAX_ITERATIONS,
     DEFAULT_TOLERANCE,
-    STATUSES,
     DistanceResult,
     _check_options,
 )
@@ -156,23 +155,11 @@ def scene_distance(
         keep = range(n)
     else:
         keep = np.flatnonzero((done != 0) & (out[:, _k.O_DIST] <= md)).tolist()
-    table = out.tolist()
     results = []
     append = results.append
     for i in keep:
-        o = table[i]
-        row = out[i]
         r = _new(DistanceResult)
-        r.__dict__.update(
-            distance=o[0],
-            colliding=o[13] != 0.0,
-            penetration_depth=o[1],
-            witness_a=row[2:5],
-            witness_b=row[5:8],
-            normal=row[8:11],
-            iterations=int(o[11]),
-            status=STATUSES[int(o[12])],
-        )
+        r.__dict__["_out"] = out[i]
         append((i, r))
     return SceneResult(
         results=results,

@@ -50,8 +50,10 @@ S_HULL: Final = 5
 S_POLYGON: Final = 6
 S_CIRCLE: Final = 7
 
+# Private arrays handed to the kernels stay writeable: numba compiles a separate signature for
+# read-only arrays, and one signature per kernel keeps warm-up short.
 _NO_VERTICES: Final = np.zeros((0, 3), dtype=np.float64)
-_NO_VERTICES.setflags(write=False)
+_ROW: Final = 32  # == _kernels.ROW (checked in tests)
 
 
 def _length(name: str, value: object, *, allow_zero: bool = False) -> float:
@@ -105,9 +107,15 @@ class _Packed:
     def _pack(self, params: tuple[float, ...], vertices: NDArray[np.float64]) -> None:
         p = np.zeros(4, dtype=np.float64)
         p[: len(params)] = params
-        p.setflags(write=False)
         object.__setattr__(self, "_params", p)
         object.__setattr__(self, "_verts", vertices)
+        # the first entries of a packed body row (``_kernels``): code, parameters, vertex count
+        template = np.zeros(_ROW, dtype=np.float64)
+        template[0] = self._code
+        template[2:6] = p
+        template[6] = vertices.shape[0]
+        object.__setattr__(self, "_template", template)
+        object.__setattr__(self, "_has_vertices", vertices.shape[0] > 0)
 
     def support(self, direction: ArrayLike) -> NDArray[np.float64]:
         """Support point in the local frame: ``argmax_{p in shape} p·direction``.
@@ -239,7 +247,7 @@ class ConvexHull(_Packed):
     def __post_init__(self) -> None:
         v = _vertex_array(self.vertices, 3)
         object.__setattr__(self, "vertices", v)
-        self._pack((), np.ascontiguousarray(v))
+        self._pack((), np.array(v, dtype=np.float64, order="C"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,7 +266,6 @@ class Polygon(_Packed):
         object.__setattr__(self, "vertices", v)
         v3 = np.zeros((v.shape[0], 3), dtype=np.float64)
         v3[:, :2] = v
-        v3.setflags(write=False)
         self._pack((), v3)
 
 

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from core.geometry import _kernels as _k
 from core.geometry.body import Body
 from core.geometry.gjk import _distance_general, distance
 from core.geometry.scene import scene_distance
@@ -57,6 +58,10 @@ def warmup() -> float:
             _distance_general(b, c)
     scene_distance(bodies[0], bodies)
     scene_distance(bodies[1], bodies, max_distance=0.1)
+    # From now on a call with other argument types raises TypeError (the callers convert and
+    # retry) instead of compiling a new specialisation in the middle of a request.
+    for kernel in (_k.pack_rigid, _k.pack_full, _k.pair, _k.scene):
+        kernel.disable_compile()
     _done = True
     return time.perf_counter() - t0
 

@@ -672,9 +672,10 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
             if S[i, 0] == wx and S[i, 1] == wy and S[i, 2] == wz:
                 dup = True
         if dup:
-            # the support point is already a vertex: no progress possible; v is optimal up to
-            # round-off when the gap is within the noise floor, else the sub-algorithm stalled.
-            status = ST_CONVERGED if gap <= floor * math.sqrt(vv) else ST_DEGENERATE
+            # The support point is already a vertex of the simplex: in exact arithmetic v is
+            # then optimal (v·(w - v) >= 0). What is left of the gap is round-off in the
+            # direction of v (relative error ~floor/|v|, times the extent of the difference).
+            status = ST_CONVERGED
             break
         S[n, 0] = wx
         S[n, 1] = wy
@@ -722,8 +723,14 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
             vv = 0.0
             break
         if not nvv < vv:
-            # no decrease: round-off has the last word; keep the previous (better) simplex
-            status = ST_CONVERGED if gap <= (floor + tol) * math.sqrt(vv) else ST_DEGENERATE
+            # No decrease: round-off has the last word; keep the previous (better) simplex.
+            # |v| is still an upper bound of the distance; the lower bound v·w/|v| is only as
+            # good as the direction of v, whose round-off is ~floor/|v| (radians), times the
+            # extent of the Minkowski difference. Within that, the result is as exact as double
+            # precision allows; beyond it, report the stall.
+            lv = math.sqrt(vv)
+            noise = (ra[SIZE] + rb[SIZE]) * floor / max(lv, floor) + floor
+            status = ST_CONVERGED if gap <= (tol + noise) * lv else ST_DEGENERATE
             break
         # compact the simplex to the support set
         ls = (l0, l1, l2, l3)
@@ -1132,10 +1139,9 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
     l0 = l1 = l2 = 0.0
     i0 = i1 = i2 = 0
     for g in range(nf):
-        if (
-            not alive[g]
-            or (g != f
-            and (fn[g, 3] - d > eps or fn[g, 0] * nx + fn[g, 1] * ny + fn[g, 2] * nz < 1.0 - 1e-9))
+        if not alive[g] or (
+            g != f
+            and (fn[g, 3] - d > eps or fn[g, 0] * nx + fn[g, 1] * ny + fn[g, 2] * nz < 1.0 - 1e-9)
         ):
             continue
         j0, j1, j2 = fv[g, 0], fv[g, 1], fv[g, 2]

@@ -46,6 +46,8 @@ def _array(value: ArrayLike, name: str, shapes: tuple[tuple[int, ...], ...]) -> 
     if x.shape not in shapes:
         want = " or ".join(str(s) for s in shapes)
         raise InvalidInput(f"{name} must have shape {want}, got shape {x.shape}", loc=(name,))
+    if not x.flags.writeable:  # the kernels are compiled for writeable arrays only
+        x = x.copy()
     return x
 
 
@@ -69,7 +71,7 @@ def _pack_error(code: int, position, quat, linear, margin) -> InvalidInput:
         p = np.asarray(position, dtype=_f64)
         i = int(np.argmax(~(np.abs(p) <= cv.MAX_LENGTH)))
         return InvalidInput(
-            f"position[{i}] must be finite with |x| <= {cv.MAX_LENGTH:g} m, got {p[i]!r}",
+            f"position[{i}] must be finite with |x| <= {cv.MAX_LENGTH:g} m, got {float(p[i])!r}",
             loc=("position", i),
         )
     if code == 2:
@@ -84,7 +86,8 @@ def _pack_error(code: int, position, quat, linear, margin) -> InvalidInput:
         if not np.all(np.abs(m) <= cv.MAX_LENGTH):
             i, j = (int(k) for k in np.argwhere(~(np.abs(m) <= cv.MAX_LENGTH))[0])
             return InvalidInput(
-                f"linear[{i}][{j}] must be finite with |x| <= {cv.MAX_LENGTH:g}, got {m[i, j]!r}",
+                f"linear[{i}][{j}] must be finite with |x| <= {cv.MAX_LENGTH:g}, "
+                f"got {float(m[i, j])!r}",
                 loc=("linear", i, j),
             )
         return InvalidInput(

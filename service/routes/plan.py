@@ -29,30 +29,30 @@ class _Axes:
 
 
 def _axes(body: PlanRequest, warehouse: Warehouse) -> _Axes:
-    """Start, goal and limits per axis: as given, or the crane's for warehouse locations.
+    """Start, goal and limits per axis: as given, or the crane's.
 
-    A location is served with the fork retracted (y = 0), so a move between two locations plans
-    travel and lift and holds the fork; without limits in the request, the crane's are used.
+    The crane's axes [travel x, lift z, fork y] are planned for warehouse locations, and for
+    three raw axes with ``clearance``. A location is served with the fork retracted (y = 0), so
+    a move between two locations plans travel and lift and holds the fork. Crane axes without
+    limits in the request get the crane's.
     """
     if body.from_location is None:
-        return _Axes(
-            body.current_position,
-            body.target_position,
-            body.max_velocity,
-            body.max_acceleration,
-            None,
-        )
-    ends = []
-    for name in ("from_location", "to_location"):
-        where = getattr(body, name)
-        x, z, _ = warehouse.location(where.bay, where.level, where.side, loc=(name,))
-        ends.append([x, z, 0.0])
+        current, target = body.current_position, body.target_position
+        if not body.clearance:
+            return _Axes(current, target, body.max_velocity, body.max_acceleration, None)
+    else:
+        ends = []
+        for name in ("from_location", "to_location"):
+            where = getattr(body, name)
+            x, z, _ = warehouse.location(where.bay, where.level, where.side, loc=(name,))
+            ends.append([x, z, 0.0])
+        current, target = ends
     v, a = body.max_velocity, body.max_acceleration
     if v is None and a is None:
         axes = (warehouse.crane.travel, warehouse.crane.lift, warehouse.crane.fork)
         v = [ax.max_velocity for ax in axes]
         a = [ax.max_acceleration for ax in axes]
-    return _Axes(ends[0], ends[1], v, a, CRANE_AXES)
+    return _Axes(current, target, v, a, CRANE_AXES)
 
 
 def _response(plan: TrajectoryPlan) -> PlanResponse:
@@ -117,8 +117,8 @@ def plan(
         compare_n=body.compare_n,
     )
     out = _response(result)
-    if axes.names is not None or body.clearance:
-        update = {"axes": axes.names or CRANE_AXES}
+    if axes.names is not None:
+        update: dict = {"axes": axes.names}
         if body.clearance:
             c = crane_clearance(warehouse, result)
             update["clearance"] = ClearanceOut(**dataclasses.asdict(c))

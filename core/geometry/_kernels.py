@@ -239,21 +239,40 @@ def _pack_core(row, verts, position, quat, linear, has_linear, margin):
     else:
         row[KIND] = K_DISK
     row[RAD] = rad
-    # exact AABB from six support queries, padded by a few ulps of its coordinates
+    # exact AABB, padded by a few ulps of its coordinates: closed forms for the common cores,
+    # else six support queries
     half2 = 0.0
-    rt = _tup(row)
-    for i in range(3):
-        dx = 1.0 if i == 0 else 0.0
-        dy = 1.0 if i == 1 else 0.0
-        dz = 1.0 if i == 2 else 0.0
-        p = support_world(rt, verts, dx, dy, dz)
-        m = support_world(rt, verts, -dx, -dy, -dz)
-        hi = p[i] + rad
-        lo = m[i] - rad
-        pad = 8.0 * _EPS * (abs(hi) + abs(lo)) + 1e-300
-        row[HI + i] = hi + pad
-        row[LO + i] = lo - pad
-        half2 += (0.5 * (hi - lo)) ** 2
+    kind = int(row[KIND])
+    if kind == K_BOX or kind == K_POINT or kind == K_SEGMENT:
+        h0 = row[P0] if kind == K_BOX else 0.0
+        h1 = row[P1] if kind == K_BOX else 0.0
+        h2 = row[P2] if kind == K_BOX else (row[P0] if kind == K_SEGMENT else 0.0)
+        for i in range(3):
+            e = (
+                abs(row[M + 3 * i]) * h0
+                + abs(row[M + 3 * i + 1]) * h1
+                + abs(row[M + 3 * i + 2]) * h2
+                + rad
+            )
+            c = row[T + i]
+            pad = 8.0 * _EPS * (abs(c) + e) + 1e-300
+            row[HI + i] = c + e + pad
+            row[LO + i] = c - e - pad
+            half2 += e * e
+    else:
+        rt = _tup(row)
+        for i in range(3):
+            dx = 1.0 if i == 0 else 0.0
+            dy = 1.0 if i == 1 else 0.0
+            dz = 1.0 if i == 2 else 0.0
+            p = support_world(rt, verts, dx, dy, dz)
+            m = support_world(rt, verts, -dx, -dy, -dz)
+            hi = p[i] + rad
+            lo = m[i] - rad
+            pad = 8.0 * _EPS * (abs(hi) + abs(lo)) + 1e-300
+            row[HI + i] = hi + pad
+            row[LO + i] = lo - pad
+            half2 += (0.5 * (hi - lo)) ** 2
     if not half2 <= 1e14:
         return 5
     row[SIZE] = math.sqrt(half2)
@@ -446,7 +465,7 @@ def shape_support(code, params, verts, d):
 # points that support the closest point to the origin, and the barycentric weights.
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _s1d(p1x, p1y, p1z, p2x, p2y, p2z):
     """Closest point to the origin on the segment ``P1 P2``: the seed paper's eqs (2)-(6).
 
@@ -481,7 +500,7 @@ def _d2_2(l1, l2, p1x, p1y, p1z, p2x, p2y, p2z):
     return x * x + y * y + z * z
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _s2d_edges(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, e23, e13, e12):
     """Best of the selected triangle edges (``e23``: edge P2P3, ...); returns mask, weights."""
     best = np.inf
@@ -1189,13 +1208,13 @@ def _sphere_sphere(ra, rb, pen, out):
     else:
         nx, ny, nz = 0.0, 0.0, 1.0
     _finish_round(
-        cax, cay, caz, rb[T], rb[T + 1], rb[T + 2], dist, nx, ny, nz, r_a, r_b, pen, ra, rb, out
+        cax, cay, caz, rb[T], rb[T + 1], rb[T + 2], dist, nx, ny, nz, r_a, r_b, pen, dx, dy, dz, out
     )
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _finish_round(
-    pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen, ra, rb, out
+    pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen, sx, sy, sz, out
 ):  # fmt: skip
     """Result from core witnesses ``pa``, ``pb`` at core distance ``dcore > 0`` along ``n``
     (a->b) and radii: separated, or overlapping through the radii only (exact depth)."""
@@ -1233,13 +1252,13 @@ def _finish_round(
         out[O_WA] = out[O_WB] = pax + s * (pbx - pax)
         out[O_WA + 1] = out[O_WB + 1] = pay + s * (pby - pay)
         out[O_WA + 2] = out[O_WB + 2] = paz + s * (pbz - paz)
-        _conventional_normal(ra, rb, out)
+        _conventional_normal(sx, sy, sz, out)
 
 
-@njit(**_JIT)
-def _conventional_normal(ra, rb, out):
-    """Normal reported when overlapping with ``penetration=False``: from a's to b's position."""
-    sx, sy, sz = rb[T] - ra[T], rb[T + 1] - ra[T + 1], rb[T + 2] - ra[T + 2]
+@njit(inline="always", **_JIT)
+def _conventional_normal(sx, sy, sz, out):
+    """Normal reported when overlapping with ``penetration=False``: ``s`` = b's position minus
+    a's, normalised (+z when they coincide)."""
     s = math.sqrt(sx * sx + sy * sy + sz * sz)
     if s > 0.0:
         out[O_N] = sx / s
@@ -1258,6 +1277,7 @@ def _sphere_box(rs, rbox, pen, flip, out):
     s = rbox[SCALE]
     s2 = s * s
     cx, cy, cz = rs[T] - rbox[T], rs[T + 1] - rbox[T + 1], rs[T + 2] - rbox[T + 2]
+    sbx, sby, sbz = cx, cy, cz  # sphere minus box position
     # local coordinates: M^{-1} = M^T / s²
     lx = (rbox[M] * cx + rbox[M + 3] * cy + rbox[M + 6] * cz) / s2
     ly = (rbox[M + 1] * cx + rbox[M + 4] * cy + rbox[M + 7] * cz) / s2
@@ -1285,12 +1305,12 @@ def _sphere_box(rs, rbox, pen, flip, out):
             if flip:  # a = box, b = sphere: n from a to b is box -> sphere
                 _finish_round(
                     wqx, wqy, wqz, rs[T], rs[T + 1], rs[T + 2], dc, nx, ny, nz, r_box, r_s,
-                    pen, rbox, rs, out,
+                    pen, sbx, sby, sbz, out,
                 )  # fmt: skip
             else:
                 _finish_round(
                     rs[T], rs[T + 1], rs[T + 2], wqx, wqy, wqz, dc, -nx, -ny, -nz, r_s, r_box,
-                    pen, rs, rbox, out,
+                    pen, -sbx, -sby, -sbz, out,
                 )  # fmt: skip
             return True
     # centre inside the box core: leave through the nearest face (local units, scaled by s)
@@ -1319,9 +1339,9 @@ def _sphere_box(rs, rbox, pen, flip, out):
             out[O_WA + c] = rs[T + c]
             out[O_WB + c] = rs[T + c]
         if flip:
-            _conventional_normal(rbox, rs, out)
+            _conventional_normal(sbx, sby, sbz, out)
         else:
-            _conventional_normal(rs, rbox, out)
+            _conventional_normal(-sbx, -sby, -sbz, out)
         return True
     depth = depth_core + r_s + r_box
     # the box's face point beyond the centre along m, and the sphere's point opposite to m
@@ -1351,7 +1371,7 @@ def _sphere_box(rs, rbox, pen, flip, out):
 # ---- one pair ------------------------------------------------------------------------------
 
 
-WS = 64
+WS = (8, 12)
 
 
 @njit(**_JIT)
@@ -1370,10 +1390,12 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
         if kb == K_POINT and ka == K_BOX and ra[SCALE] > 0.0:
             _sphere_box(rb, ra, pen, True, out)
             return
-    S = ws[0:36].reshape((4, 9))
-    lam = ws[36:40]
-    res = ws[40:48]
-    epares = ws[48:60]
+    # ws: (8, 12) scratch; rows 0-3 hold the simplex (columns 0-8), row 4 its weights, row 5
+    # GJK's results, row 6 EPA's. Row views of a C array need no reshape helper call.
+    S = ws
+    lam = ws[4]
+    res = ws[5]
+    epares = ws[6]
     n = gjk(ra, va, rb, vb, tol, maxit, S, lam, res)
     dcore = res[0]
     status = int(res[1])
@@ -1396,7 +1418,10 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
         vz = lam[0] * S[0, 2] + lam[1] * S[1, 2] + lam[2] * S[2, 2] + lam[3] * S[3, 2]
         lv = math.sqrt(vx * vx + vy * vy + vz * vz)
         nx, ny, nz = -vx / lv, -vy / lv, -vz / lv
-        _finish_round(pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen, ra, rb, out)
+        _finish_round(
+            pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen,
+            rb[T] - ra[T], rb[T + 1] - ra[T + 1], rb[T + 2] - ra[T + 2], out,
+        )  # fmt: skip
         return
     # cores intersect (or touch)
     out[O_DIST] = 0.0
@@ -1408,7 +1433,7 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
             out[O_WA + c] = x
             out[O_WB + c] = x
         out[O_DEPTH] = 0.0
-        _conventional_normal(ra, rb, out)
+        _conventional_normal(rb[T] - ra[T], rb[T + 1] - ra[T + 1], rb[T + 2] - ra[T + 2], out)
         return
     epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, epares)
     nx, ny, nz = epares[1], epares[2], epares[3]
@@ -1429,10 +1454,54 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
 
 
 @njit(**_JIT)
-def pair(ra, va, rb, vb, tol, maxit, flags, out):
-    """Entry point for one pair from Python (``out``: float64 array of ``OUT`` entries)."""
+def pair_nv(ra, rb, tol, maxit, flags):
+    """``pair`` for two bodies without vertex arrays (fewer arguments to unbox from Python)."""
     ws = np.empty(WS)
+    out = np.empty(OUT)
+    nov = np.empty((0, 3))
+    pair_into(_tup(ra), nov, _tup(rb), nov, tol, maxit, flags, out, ws)
+    return (
+        out[O_DIST],
+        out[O_DEPTH],
+        int(out[O_ITER]),
+        int(out[O_STATUS]),
+        out[O_COLL] != 0.0,
+        out[O_WA],
+        out[O_WA + 1],
+        out[O_WA + 2],
+        out[O_WB],
+        out[O_WB + 1],
+        out[O_WB + 2],
+        out[O_N],
+        out[O_N + 1],
+        out[O_N + 2],
+    )
+
+
+@njit(**_JIT)
+def pair(ra, va, rb, vb, tol, maxit, flags):
+    """Entry point for one pair from Python. Returns ``(distance, depth, iterations, status,
+    colliding, witness_a (3), witness_b (3), normal (3))`` as one flat tuple: boxing numbers
+    is cheaper than allocating and returning an array."""
+    ws = np.empty(WS)
+    out = np.empty(OUT)
     pair_into(_tup(ra), va, _tup(rb), vb, tol, maxit, flags, out, ws)
+    return (
+        out[O_DIST],
+        out[O_DEPTH],
+        int(out[O_ITER]),
+        int(out[O_STATUS]),
+        out[O_COLL] != 0.0,
+        out[O_WA],
+        out[O_WA + 1],
+        out[O_WA + 2],
+        out[O_WB],
+        out[O_WB + 1],
+        out[O_WB + 2],
+        out[O_N],
+        out[O_N + 1],
+        out[O_N + 2],
+    )
 
 
 # ---- scene ---------------------------------------------------------------------------------

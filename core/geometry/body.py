@@ -179,7 +179,8 @@ class Body:
             raise _pack_error(status, position, q, lin, margin)
         self._shape = shape
         self._row = row
-        self._verts = verts
+        # None for shapes without vertices: ``distance`` then calls the kernel with fewer arrays
+        self._verts = verts if has_vertices else None
         self._linear = lin
         self._margin = margin
 
@@ -236,7 +237,7 @@ class Body:
                 f"direction must be a finite non-zero 3-vector, got {d.tolist()!r}",
                 loc=("direction",),
             )
-        return _k.body_support(self._row, self._verts, d)
+        return _k.body_support(self._row, self._shape._verts, d)
 
     def __repr__(self) -> str:
         extra = "" if self._linear is None else f", linear={self._linear.tolist()}"

@@ -139,26 +139,25 @@ class DistanceResult:
     iterations: int
     status: str
 
-    # Results from the kernels are built lazily from their packed array (``_out``): the fields
-    # appear in the instance ``__dict__`` on first access. That keeps the per-query overhead
-    # from Python at a fraction of a microsecond; to the reader it is a plain frozen dataclass.
+    # Results from the kernels fill the instance ``__dict__`` directly (``_result``): the
+    # scalars at once, the three vectors (views of the kernel's output array) on first access.
+    # That keeps the per-query overhead from Python small; to the reader it is a plain frozen
+    # dataclass.
     def __getattr__(self, name: str) -> object:
+        i = _ARRAY_FIELDS.get(name)
         d = self.__dict__
-        out = d.get("_out")
-        if out is None or name not in _FIELDS:
+        if i is None:
             raise AttributeError(name)
-        if name in _ARRAY_FIELDS:
-            i = _ARRAY_FIELDS[name]
+        out = d.get("_out")
+        if out is not None:  # a row of the scene kernel's output array
             value = out[i : i + 3]
-            d[name] = value
-            return value
-        o = out[:14].tolist()
-        d["distance"] = o[0]
-        d["colliding"] = o[13] != 0.0
-        d["penetration_depth"] = o[1]
-        d["iterations"] = int(o[11])
-        d["status"] = STATUSES[int(o[12])]
-        return d[name]
+        else:
+            w = d.get("_w")
+            if w is None:
+                raise AttributeError(name)
+            value = _array(w[i + 3 : i + 6])  # the pair kernel's flat tuple
+        d[name] = value
+        return value
 
     def __getstate__(self) -> dict[str, object]:
         return {f: getattr(self, f) for f in _FIELDS}
@@ -167,17 +166,28 @@ class DistanceResult:
         self.__dict__.update(state)
 
 
-_FIELDS = frozenset(DistanceResult.__dataclass_fields__)
+_FIELDS = tuple(DistanceResult.__dataclass_fields__)
+_STATUS = {float(i): name for i, name in enumerate(STATUSES)}
 _ARRAY_FIELDS = {"witness_a": 2, "witness_b": 5, "normal": 8}
 _new = object.__new__
-_empty = np.empty
+_array = np.array
 _OUT = _k.OUT
 _pair = _k.pair
+_pair_nv = _k.pair_nv
+_NO_VERTICES = np.zeros((0, 3))
 
 
 def _result(out: NDArray[np.float64]) -> DistanceResult:
+    o = out.tolist()
     r = _new(DistanceResult)
-    r.__dict__["_out"] = out
+    r.__dict__.update(
+        _out=out,
+        distance=o[0],
+        colliding=o[13] != 0.0,
+        penetration_depth=o[1],
+        iterations=int(o[11]),
+        status=_STATUS[o[12]],
+    )
     return r
 
 
@@ -233,18 +243,37 @@ def distance(
     InvalidInput
         ``tolerance`` or ``max_iterations`` out of range (``loc`` names it).
     """
-    if (
-        not (MIN_TOLERANCE <= tolerance <= MAX_TOLERANCE)
-        or type(max_iterations) is not int
-        or (not 1 <= max_iterations <= MAX_ITERATIONS)
-    ):
+    if tolerance is not DEFAULT_TOLERANCE or max_iterations is not DEFAULT_MAX_ITERATIONS:
         _check_options(tolerance, max_iterations)
+        tolerance = float(tolerance)
         max_iterations = int(max_iterations)
-    out = _empty(_OUT)
-    _pair(
-        a._row, a._verts, b._row, b._verts, tolerance, max_iterations, 1 if penetration else 0, out
-    )
-    return _result(out)
+    va = a._verts
+    vb = b._verts
+    if va is None and vb is None:
+        w = _pair_nv(a._row, b._row, tolerance, max_iterations, 1 if penetration else 0)
+    else:
+        w = _pair(
+            a._row,
+            _NO_VERTICES if va is None else va,
+            b._row,
+            _NO_VERTICES if vb is None else vb,
+            tolerance,
+            max_iterations,
+            1 if penetration else 0,
+        )
+    return _from_tuple(w)
+
+
+def _from_tuple(w: tuple) -> DistanceResult:
+    r = _new(DistanceResult)
+    d = r.__dict__
+    d["_w"] = w
+    d["distance"] = w[0]
+    d["penetration_depth"] = w[1]
+    d["iterations"] = w[2]
+    d["status"] = STATUSES[w[3]]
+    d["colliding"] = w[4]
+    return r
 
 
 def _distance_general(
@@ -257,7 +286,14 @@ def _distance_general(
 ) -> DistanceResult:
     """``distance`` without the closed-form short cuts (GJK/EPA always): for tests."""
     _check_options(tolerance, max_iterations)
-    out = _empty(_OUT)
     flags = (_k.F_PENETRATION if penetration else 0) | _k.F_NO_FAST_PATHS
-    _pair(a._row, a._verts, b._row, b._verts, float(tolerance), int(max_iterations), flags, out)
-    return _result(out)
+    w = _pair(
+        a._row,
+        _NO_VERTICES if a._verts is None else a._verts,
+        b._row,
+        _NO_VERTICES if b._verts is None else b._verts,
+        float(tolerance),
+        int(max_iterations),
+        flags,
+    )
+    return _from_tuple(w)

@@ -36,9 +36,8 @@ from core.geometry.gjk import (
     DEFAULT_TOLERANCE,
     DistanceResult,
     _check_options,
+    _result,
 )
-
-_new = object.__new__
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,18 +148,22 @@ def scene_distance(
     done = np.zeros(n, dtype=np.uint8)
     flags = _k.F_PENETRATION if penetration else 0
     nearest, min_distance, evaluated = _k.scene(
-        a._row, a._verts, rows, verts, float(tolerance), int(max_iterations), flags, md, out, done
+        a._row,
+        a._shape._verts,
+        rows,
+        verts,
+        float(tolerance),
+        int(max_iterations),
+        flags,
+        md,
+        out,
+        done,
     )
     if md < 0.0:
         keep = range(n)
     else:
         keep = np.flatnonzero((done != 0) & (out[:, _k.O_DIST] <= md)).tolist()
-    results = []
-    append = results.append
-    for i in keep:
-        r = _new(DistanceResult)
-        r.__dict__["_out"] = out[i]
-        append((i, r))
+    results = [(i, _result(out[i])) for i in keep]
     return SceneResult(
         results=results,
         nearest=int(nearest) if nearest >= 0 else None,

@@ -86,6 +86,12 @@ def check_status(r, a: Body, b: Body) -> None:
         assert r.status == "converged", r
 
 
+def normal_tol(a: Body, b: Body) -> float:
+    """A distance converged to the tolerance on a curved surface fixes its direction only to
+    ~sqrt(tolerance / radius): 3e-5 rad for 1e-9 m on metre-sized bodies."""
+    return 2e-4 if isinstance(a.shape, CURVED) or isinstance(b.shape, CURVED) else 1e-6
+
+
 def tol_for(a: Body, b: Body) -> float:
     return 1e-6 if isinstance(a.shape, CURVED) or isinstance(b.shape, CURVED) else 1e-9
 
@@ -116,7 +122,7 @@ def test_symmetry(pair) -> None:
     assert ab.penetration_depth == pytest.approx(ba.penetration_depth, abs=depth_tol(ab, ba))
     if ab.distance > 1e-6:
         # the closest point of the Minkowski difference is unique, so is the normal
-        np.testing.assert_allclose(ab.normal, -ba.normal, atol=1e-5)
+        np.testing.assert_allclose(ab.normal, -ba.normal, atol=normal_tol(a, b))
 
 
 @given(pairs(), quats, vec)
@@ -134,7 +140,7 @@ def test_rigid_motion_invariance(pair, q, t) -> None:
     assert r1.distance == pytest.approx(r0.distance, abs=tol)
     assert r1.penetration_depth == pytest.approx(r0.penetration_depth, abs=depth_tol(r0, r1))
     if r0.distance > 1e-6:
-        np.testing.assert_allclose(r1.normal, rot @ r0.normal, atol=1e-5)
+        np.testing.assert_allclose(r1.normal, rot @ r0.normal, atol=normal_tol(a, b))
 
 
 @given(pairs())

@@ -8,10 +8,15 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    response say ``"kept"``: from that moment the entry survives a SIGKILL. Nothing here touches
    Rerun. Past ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer
    gives ``"failed"``. Each outcome has a counter; the request itself never fails.
-2. **Writer thread** (the only code that calls Rerun, through :func:`service.recording.render`):
-   reads the entry back from the spool, renders it, writes ``.<id>.rrd.tmp`` in the day
-   directory, fsyncs, renames it to ``<YYYY-MM-DD UTC>/<id>.rrd``, and appends a line to that
-   day's ``index.jsonl`` (endpoint and creation time, for ``GET /recordings``).
+2. **Writer** (the only code that calls Rerun, through :func:`service.recording.render`): a
+   child process by default (its own interpreter: rendering costs the request threads neither
+   the GIL nor their core), or a thread (``recording_writer = "thread"``, for fault-injection
+   tests). A feeder thread hands it jobs (spool file, offset, length; at most ``_WINDOW`` in
+   flight); it reads the entry back from the spool, renders it, writes ``.<id>.<pid>.tmp`` in
+   the day directory, fsyncs, renames it to ``<YYYY-MM-DD UTC>/<id>.rrd``, appends a line to
+   that day's ``index.jsonl`` (endpoint and creation time, for ``GET /recordings``) and reports
+   back; a collector thread applies the reports to the catalog and the metrics. A writer
+   process that dies is restarted and given its unfinished jobs again.
 3. **Compaction**: when every entry of a spool segment is rendered, the touched directories and
    indexes are fsynced and the segment is emptied (the active one is truncated, older ones
    deleted), so the spool stays near zero bytes whenever the writer keeps up.
@@ -23,12 +28,13 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    still holds it), a Rerun error is retried a few times and then the entry is given up as
    ``failed``. While the writer is faulted, new requests are answered ``"failed"`` (no promise
    that cannot be kept), ``/ready`` says why, and a probe clears the fault once writing works.
-6. **Retention**: the writer deletes the oldest recordings past ``retention_max_bytes`` and
+6. **Retention**: the collector deletes the oldest recordings past ``retention_max_bytes`` and
    those older than ``retention_max_age_days``.
 
-Threads: the request threads (``submit``, the catalog reads of the routes) and one writer.
-``_lock`` guards the spool, the catalog has its own lock, and Rerun is used by the writer only
-(``flush_and_cleanup_orphaned_recordings`` deadlocks when called from several threads).
+Threads of the server: the request threads (``submit``, the catalog reads of the routes), the
+feeder and the collector. ``_lock`` guards the spool, the catalog has its own lock, and Rerun
+is used by the writer only, from one thread (``flush_and_cleanup_orphaned_recordings``
+deadlocked when called from several threads).
 """
 
 from __future__ import annotations
@@ -40,11 +46,15 @@ import logging
 import os
 import queue
 import re
+import socket
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -68,10 +78,16 @@ _SEGMENT_MAX_BYTES = 64 * 1024 * 1024
 _RETRY_DELAYS = (0.1, 0.25, 0.5, 1.0, 2.0)
 #: Rerun (non-disk) errors on one entry before it is given up as failed.
 _RENDER_ATTEMPTS = 3
-#: [s] how often the writer runs retention when idle.
+#: [s] how often retention runs, and how often an idle writer checks its parent is alive.
 _MAINTENANCE_PERIOD = 1.0
+#: Jobs handed to the writer and not finished yet (the rest wait in the parent's queue).
+_WINDOW = 64
+#: Recordings the writer renders side by side (their flushes and encoding overlap).
+_BATCH = 8
 
 _STOP = object()
+#: The directory holding the ``service`` package, for the writer process's import path.
+_PROJECT = str(Path(__file__).resolve().parent.parent)
 
 
 def day_of(created_ns: int) -> str:
@@ -245,6 +261,11 @@ class _Job:
     offset: int
     length: int
 
+    def wire(self) -> tuple:
+        """What the writer needs, as plain data (it may live in another process)."""
+        return (self.id, self.endpoint, self.created_ns, str(self.segment.path), self.offset,
+                self.length)  # fmt: skip
+
 
 class Recorder:
     """Hands each request's data to the recording writer, durably.
@@ -256,7 +277,7 @@ class Recorder:
     ----------
     settings : Settings
         ``recordings_dir``, ``recording_enabled``, ``spool_max_bytes``, ``retention_*``,
-        ``rerun_url``, ``recording_drain_seconds``.
+        ``rerun_url``, ``recording_drain_seconds``, ``recording_writer``.
     metrics : Metrics, optional
         Where the counters go; a private :class:`Metrics` when omitted (``self.metrics``).
     """
@@ -268,41 +289,55 @@ class Recorder:
         self.spool_dir = self.root / SPOOL_DIR
         self.catalog = Catalog()
         self.enabled = settings.recording_enabled
+        self.mode = settings.recording_writer
         self._lock = threading.Lock()
         self._queue: queue.Queue[Any] = queue.Queue()
         self._segments: list[_Segment] = []
         self._active: _Segment | None = None
         self._next_seq = 1
         self._spool_bytes = 0
-        self._fault: str | None = None
+        self._dir_fault: str | None = None  # the recordings dir is unusable (parent side)
+        self._writer_fault: str | None = None  # reported by the writer
         self._recovered = False
         self._started = False
+        self._stopping = False
         self._stopped = False
-        self._abort = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._sent: dict[str, _Job] = {}  # handed to the writer, not finished yet
+        self._window = threading.Semaphore(_WINDOW)
+        self._writer: _WriterHandle | None = None
+        self._feeder: threading.Thread | None = None
+        self._collector: threading.Thread | None = None
+        self._exited = threading.Event()
         self._dirty_days: set[str] = set()
         self._last_maintenance = 0.0
-        self._busy = False
         self.metrics.recorder_healthy.set(0)
+
+    @property
+    def _fault(self) -> str | None:
+        return self._dir_fault or self._writer_fault
 
     # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        """Recover the spool and the catalog, then start the writer thread."""
+        """Recover the spool and the catalog, then start the writer and its two threads."""
         if self._started:
             return
         self._started = True
         try:
             self._recover()
         except OSError as exc:
-            self._set_fault(f"recordings dir {self.root} is not usable: {exc}")
+            self._dir_fault = f"recordings dir {self.root} is not usable: {exc}"
+            log.error("recorder faulted: %s", self._dir_fault)
         if not self.enabled:
-            self.metrics.recorder_healthy.set(0)
             return
-        if self._fault is None:
-            self.metrics.recorder_healthy.set(1)
-        self._thread = threading.Thread(target=self._run, name="recording-writer", daemon=True)
-        self._thread.start()
+        self._writer = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
+        self._feeder = threading.Thread(target=self._feed, name="recording-feeder", daemon=True)
+        self._collector = threading.Thread(
+            target=self._collect, name="recording-collector", daemon=True
+        )
+        self._feeder.start()
+        self._collector.start()
+        self._update_health()
 
     def stop(self, timeout: float | None = None) -> None:
         """Drain: render what is queued, for at most ``recording_drain_seconds``.
@@ -312,17 +347,20 @@ class Recorder:
         if self._stopped:
             return
         self._stopped = True
-        thread = self._thread
-        if thread is not None:
-            self._queue.put(_STOP)
+        if self._writer is not None:
             wait = self.settings.recording_drain_seconds if timeout is None else timeout
-            thread.join(wait)
-            if thread.is_alive():
+            self._stopping = True
+            self._queue.put(_STOP)
+            if not self._exited.wait(wait):
                 log.warning(
                     "recording writer did not drain within %.1f s; rest stays in spool", wait
                 )
-                self._abort.set()
-                thread.join(10.0)
+                self._writer.abort()
+            self._exited.wait(10.0)
+            self._writer.close()
+            for thread in (self._feeder, self._collector):
+                if thread is not None:
+                    thread.join(5.0)
         with self._lock:
             for seg in self._segments:
                 seg.closed = True
@@ -340,7 +378,7 @@ class Recorder:
             return False, "not started"
         if self._fault is not None:
             return False, f"faulted: {self._fault}"
-        if self._thread is None or not self._thread.is_alive():
+        if self._stopped or self._exited.is_set():
             return False, "writer stopped"
         return True, f"ok (backlog {self.backlog()})"
 
@@ -351,7 +389,7 @@ class Recorder:
 
     def idle(self) -> bool:
         """True when every accepted entry is rendered (or given up)."""
-        return self.backlog() == 0 and not self._busy
+        return self.backlog() == 0
 
     def wait_idle(self, timeout: float = 30.0) -> bool:
         """Block until :meth:`idle` (tests, benchmarks); False on timeout."""
@@ -512,7 +550,8 @@ class Recorder:
             with contextlib.suppress(OSError):
                 seg.path.unlink()
             self._spool_bytes -= seg.size
-            self._segments.remove(seg)
+            if seg in self._segments:
+                self._segments.remove(seg)
         elif seg.size:
             try:
                 os.ftruncate(seg.fd, 0)
@@ -522,6 +561,18 @@ class Recorder:
             self._spool_bytes -= seg.size
             seg.size = 0
         self.metrics.spool_bytes.set(self._spool_bytes)
+
+    def _sync_dirty_days(self) -> None:
+        for day in list(self._dirty_days):
+            day_dir = self.root / day
+            with contextlib.suppress(FileNotFoundError):
+                fd = os.open(day_dir / INDEX_FILE, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                _fsync_dir(day_dir)
+            self._dirty_days.discard(day)
 
     # ------------------------------------------------------------------ recovery
 
@@ -543,13 +594,15 @@ class Recorder:
         meta = _read_index(day_dir / INDEX_FILE)
         for item in os.scandir(day_dir):
             name = item.name
-            if name.startswith(".") and name.endswith(".rrd.tmp"):
+            if name.startswith(".") and name.endswith(".tmp"):
                 with contextlib.suppress(OSError):
                     os.unlink(item.path)  # a render cut short by a kill
                 continue
             if not name.endswith(".rrd") or not RECORDING_ID.match(name[:-4]):
                 continue
             rid = name[:-4]
+            if self.catalog.get(rid) is not None:
+                continue
             stat = item.stat()
             endpoint, created_ns, _ = meta.pop(rid, ("unknown", stat.st_mtime_ns, "kept"))
             self.catalog.put(Entry(rid, endpoint, created_ns, "kept", size=stat.st_size))
@@ -559,8 +612,11 @@ class Recorder:
 
     def _recover_spool(self) -> None:
         names = sorted(p.name for p in self.spool_dir.iterdir() if _SEGMENT.match(p.name))
+        known = {seg.path.name for seg in self._segments}
         for name in names:
             self._next_seq = max(self._next_seq, int(name[:12]) + 1)
+            if name in known:
+                continue
             path = self.spool_dir / name
             data = path.read_bytes()
             seg = _Segment(path, None, size=len(data), closed=True)
@@ -594,187 +650,132 @@ class Recorder:
             return None
         if not (isinstance(rid, str) and RECORDING_ID.match(rid)):
             return None
+        if not (isinstance(endpoint, str) and _ENDPOINT.match(endpoint)):
+            return None
         known = self.catalog.get(rid)
         if known is not None:
             if known.endpoint == "unknown":  # killed between rename and index line
                 self.catalog.update(rid, endpoint=endpoint, created_ns=created_ns)
-                self._append_index(known.day, rid, endpoint, created_ns, "kept", known.size)
+                _append_index(self.root, known.day, rid, endpoint, created_ns, "kept", known.size)
+                self._dirty_days.add(known.day)
             return None
         return _Job(rid, endpoint, created_ns, seg, offset, len(raw))
 
-    # ------------------------------------------------------------------ writer thread
+    # ------------------------------------------------------------------ parent threads
 
-    def _run(self) -> None:
-        from service import recording  # Rerun is imported by the writer only
+    def _feed(self) -> None:
+        """Hand queued jobs to the writer, at most ``_WINDOW`` outstanding."""
+        assert self._writer is not None
+        while True:
+            job = self._queue.get()
+            if job is _STOP:
+                self._writer.send(None)
+                return
+            self._window.acquire()
+            with self._lock:
+                self._sent[job.id] = job
+            try:
+                self._writer.send(job.wire())
+            except (OSError, ValueError):  # the writer is gone: the collector restarts it
+                pass
 
-        live = recording.LiveViewer(self.settings.rerun_url) if self.settings.rerun_url else None
-        try:
-            while not self._abort.is_set():
-                if self._fault is not None and not self._busy:
-                    self._probe_fault(recording)
-                try:
-                    job = self._queue.get(timeout=_MAINTENANCE_PERIOD)
-                except queue.Empty:
-                    job = None
-                if job is _STOP:
-                    break
-                if job is not None:
-                    self._busy = True
-                    try:
-                        self._process(job, recording, live)
-                    finally:
-                        self._busy = False
-                if time.monotonic() - self._last_maintenance >= _MAINTENANCE_PERIOD:
-                    self._maintain()
-            self._maintain()
-        except BaseException:  # the writer must not die silently
-            log.exception("recording writer crashed")
-            self._set_fault("recording writer crashed (see log)")
-            raise
-        finally:
-            if live is not None:
-                live.close()
-            recording.cleanup()
-
-    def _process(self, job: _Job, recording: Any, live: Any) -> None:
-        attempts = 0
-        retry = 0
+    def _collect(self) -> None:
+        """Apply what the writer reports; restart it if it dies; run retention."""
+        assert self._writer is not None
         while True:
             try:
-                rrd = self._render_job(job, recording)
-            except OSError as exc:
-                # Disk trouble: the spool keeps the entry; retry until it can be written.
-                self._set_fault(f"cannot write recordings in {self.root}: {exc}")
-            except Exception as exc:
-                attempts += 1
-                log.exception("rendering recording %s failed (attempt %d)", job.id, attempts)
-                self._set_fault(f"rendering failed: {type(exc).__name__}: {exc}")
-                if attempts >= _RENDER_ATTEMPTS:
-                    self._give_up(job, f"{type(exc).__name__}: {exc}")
-                    return
-            else:
-                self._clear_fault()
-                if live is not None:
-                    live.send(rrd)
-                return
-            delay = _RETRY_DELAYS[min(retry, len(_RETRY_DELAYS) - 1)]
-            retry += 1
-            if self._abort.wait(delay):
-                return  # shutting down: the entry stays in the spool
+                event = self._writer.recv(_MAINTENANCE_PERIOD)
+            except EOFError:
+                if self._stopping:
+                    break
+                self._restart_writer()
+                continue
+            if event is not None:
+                if event[0] == "exit":
+                    break
+                self._apply(event)
+            if time.monotonic() - self._last_maintenance >= _MAINTENANCE_PERIOD:
+                self._maintain()
+        self._maintain()
+        self._exited.set()
+        self._update_health()
 
-    def _render_job(self, job: _Job, recording: Any) -> bytes:
-        started = time.perf_counter()
-        with open(job.segment.path, "rb") as f:
-            f.seek(job.offset)
-            raw = f.read(job.length)
-        entry = json.loads(raw)
-        if entry.get("id") != job.id:
-            raise ValueError(f"spool entry at {job.segment.path}:{job.offset} is not {job.id}")
-        rrd, visuals_error = recording.render(
-            job.endpoint, job.id, job.created_ns, entry["request"], entry["response"]
-        )
-        if visuals_error is not None:
-            self.metrics.recording_render_errors.labels(job.endpoint).inc()
-        day = day_of(job.created_ns)
-        day_dir = self.root / day
-        day_dir.mkdir(exist_ok=True)
-        final = day_dir / f"{job.id}.rrd"
-        tmp = day_dir / f".{job.id}.rrd.tmp"
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            try:
-                _write_all(fd, rrd)
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            os.replace(tmp, final)
-        except OSError:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-            raise
-        self._append_index(day, job.id, job.endpoint, job.created_ns, "kept", len(rrd))
-        self._finish(job, status="kept", size=len(rrd))
-        self.metrics.recordings_written.labels(job.endpoint).inc()
-        self.metrics.recording_bytes.inc(len(rrd))
-        self.metrics.recording_render_seconds.observe(time.perf_counter() - started)
-        return rrd
+    def _restart_writer(self) -> None:
+        log.error("recording writer died; restarting it")
+        self._writer_fault = "writer died; restarting"
+        self._update_health()
+        assert self._writer is not None
+        self._writer.close()
+        time.sleep(_RETRY_DELAYS[0])
+        self._writer = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
+        with self._lock:
+            outstanding = list(self._sent.values())
+        for job in outstanding:
+            self._writer.send(job.wire())
 
-    def _give_up(self, job: _Job, reason: str) -> None:
-        log.error("recording %s given up: %s", job.id, reason)
-        with contextlib.suppress(OSError):
-            day = day_of(job.created_ns)
-            self._append_index(day, job.id, job.endpoint, job.created_ns, "failed", None)
-        self._finish(job, status="failed", error=reason)
-        self.metrics.recordings_failed.labels(job.endpoint, "render").inc()
+    def _apply(self, event: tuple) -> None:
+        kind = event[0]
+        if kind == "ready":
+            if self._writer_fault == "writer died; restarting":
+                self._writer_fault = None
+        elif kind == "fault":
+            if self._writer_fault != event[1]:
+                log.error("recorder faulted: %s", event[1])
+            self._writer_fault = event[1]
+        elif kind == "ok":
+            if self._writer_fault is not None:
+                log.warning("recorder recovered from: %s", self._writer_fault)
+            self._writer_fault = None
+        elif kind == "done":
+            _, rid, size, seconds, visuals_error, day = event
+            job = self._finish(rid, status="kept", size=size)
+            if job is not None:
+                self._dirty_days.add(day)
+                self.metrics.recordings_written.labels(job.endpoint).inc()
+                self.metrics.recording_bytes.inc(size)
+                self.metrics.recording_render_seconds.observe(seconds)
+                if visuals_error is not None:
+                    self.metrics.recording_render_errors.labels(job.endpoint).inc()
+        elif kind == "failed":
+            _, rid, reason, day = event
+            job = self._finish(rid, status="failed", error=reason)
+            if job is not None:
+                self._dirty_days.add(day)
+                self.metrics.recordings_failed.labels(job.endpoint, "render").inc()
+        self._update_health()
 
-    def _finish(self, job: _Job, **changes: Any) -> None:
-        if self.catalog.get(job.id) is not None:
-            self.catalog.update(job.id, **changes)
+    def _finish(self, rid: str, **changes: Any) -> _Job | None:
+        with self._lock:
+            job = self._sent.pop(rid, None)
+        if job is None:
+            return None  # a duplicate report (after a writer restart)
+        self._window.release()
+        if self.catalog.get(rid) is not None:
+            self.catalog.update(rid, **changes)
         self.metrics.stored_bytes.set(self.catalog.kept_bytes)
         self.metrics.recording_backlog.dec()
         with self._lock:
             job.segment.pending -= 1
             self._compact(job.segment)
+        return job
 
-    def _append_index(
-        self, day: str, rid: str, endpoint: str, created_ns: int, status: str, size: int | None
-    ) -> None:
-        line = json.dumps(
-            {
-                "id": rid,
-                "endpoint": endpoint,
-                "created_ns": created_ns,
-                "status": status,
-                "size": size,
-            },
-            separators=(",", ":"),
-        )
-        (self.root / day).mkdir(exist_ok=True)
-        with open(self.root / day / INDEX_FILE, "a", encoding="utf-8") as f:
-            f.write(line + "\n")
-        self._dirty_days.add(day)
-
-    def _sync_dirty_days(self) -> None:
-        for day in list(self._dirty_days):
-            day_dir = self.root / day
-            with contextlib.suppress(FileNotFoundError):
-                fd = os.open(day_dir / INDEX_FILE, os.O_RDONLY)
-                try:
-                    os.fsync(fd)
-                finally:
-                    os.close(fd)
-                _fsync_dir(day_dir)
-            self._dirty_days.discard(day)
-
-    def _set_fault(self, reason: str) -> None:
-        if self._fault != reason:
-            log.error("recorder faulted: %s", reason)
-        self._fault = reason
-        self.metrics.recorder_healthy.set(0)
-
-    def _clear_fault(self) -> None:
-        if self._fault is not None:
-            log.warning("recorder recovered from: %s", self._fault)
-            self._fault = None
-        self.metrics.recorder_healthy.set(1)
-
-    def _probe_fault(self, recording: Any) -> None:
-        """While faulted with nothing to retry: can we write and render again?"""
-        try:
-            if not self._recovered:
-                self._recover()
-            _probe(self.root)
-            recording.render("probe", "0" * 32, time.time_ns(), {}, {})
-        except Exception as exc:
-            self._set_fault(self._fault or f"probe failed: {exc}")
-            self._abort.wait(_RETRY_DELAYS[-1])
-        else:
-            self._clear_fault()
+    def _update_health(self) -> None:
+        ok = self.enabled and self._fault is None and not self._exited.is_set()
+        self.metrics.recorder_healthy.set(1 if ok else 0)
 
     # ------------------------------------------------------------------ retention
 
     def _maintain(self) -> None:
         self._last_maintenance = time.monotonic()
+        if not self._recovered and not self._stopping:
+            try:
+                self._recover()
+            except OSError as exc:
+                self._dir_fault = f"recordings dir {self.root} is not usable: {exc}"
+                return
+            log.warning("recordings dir usable again: %s", self.root)
+            self._dir_fault = None
+            self._update_health()
         try:
             self._retention()
         except Exception:
@@ -824,6 +825,329 @@ class Recorder:
         return entry, path if path.is_file() else None
 
 
+# ====================================================================== the writer
+
+
+class _WriterHandle:
+    """The parent's end of the writer: a child process (default) or a thread (tests).
+
+    The process has its own interpreter, so rendering neither holds the request threads' GIL
+    nor shares their core. Messages: jobs as tuples (``None`` = drain and stop) one way,
+    events (``ready``, ``done``, ``failed``, ``fault``, ``ok``, ``exit``) the other.
+    """
+
+    def __init__(self, mode: str, conn: Any, worker: Any, abort: Any) -> None:
+        self.mode = mode
+        self.conn = conn
+        self.worker = worker
+        self.abort_event = abort
+
+    @classmethod
+    def start(cls, mode: str, root: Path, rerun_url: str | None) -> _WriterHandle:
+        if mode == "process":
+            # A fresh interpreter (``python -m service.recorder``), not multiprocessing's
+            # spawn: that re-imports the parent's main script, which a server cannot promise.
+            ours, theirs = socket.socketpair()
+            path = os.environ.get("PYTHONPATH")
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
+            cmd = [sys.executable, "-m", "service.recorder", "--writer", str(theirs.fileno()),
+                   str(root), *([rerun_url] if rerun_url else [])]  # fmt: skip
+            proc = subprocess.Popen(
+                cmd, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL
+            )
+            theirs.close()
+            return cls(mode, Connection(ours.detach()), proc, None)
+        parent_end, child_end = _QueueChannel.pair()
+        abort = threading.Event()
+        thread = threading.Thread(
+            target=writer_main,
+            args=(child_end, str(root), rerun_url, abort),
+            name="recording-writer",
+            daemon=True,
+        )
+        thread.start()
+        return cls(mode, parent_end, thread, abort)
+
+    def alive(self) -> bool:
+        if self.mode == "process":
+            return self.worker.poll() is None
+        return self.worker.is_alive()
+
+    def send(self, message: Any) -> None:
+        self.conn.send(message)
+
+    def recv(self, timeout: float) -> Any:
+        """The next event, or None after ``timeout``; EOFError when the writer is gone."""
+        try:
+            if self.conn.poll(timeout):
+                return self.conn.recv()
+        except OSError as exc:
+            raise EOFError from exc
+        if not self.alive():
+            raise EOFError
+        return None
+
+    def abort(self) -> None:
+        """Stop now (the drain took too long): the unfinished jobs stay in the spool."""
+        if self.mode == "process":
+            self.worker.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.worker.wait(5.0)
+        else:
+            self.abort_event.set()
+            self.worker.join(5.0)
+        if self.mode == "thread":
+            self.conn.send_to_self(("exit",))  # the collector stops waiting
+
+    def close(self) -> None:
+        if self.mode == "process":
+            try:
+                self.worker.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.worker.kill()
+                self.worker.wait(5.0)
+            with contextlib.suppress(OSError):
+                self.conn.close()
+        else:
+            self.worker.join(5.0)
+
+
+class _QueueChannel:
+    """A ``multiprocessing.Connection``-like pair over two queues (the thread writer)."""
+
+    def __init__(self, inbox: queue.Queue, outbox: queue.Queue) -> None:
+        self.inbox = inbox
+        self.outbox = outbox
+        self._peeked: list[Any] = []
+
+    @classmethod
+    def pair(cls) -> tuple[_QueueChannel, _QueueChannel]:
+        a, b = queue.Queue(), queue.Queue()
+        return cls(a, b), cls(b, a)
+
+    def send(self, message: Any) -> None:
+        self.outbox.put(message)
+
+    def send_to_self(self, message: Any) -> None:
+        self.inbox.put(message)
+
+    def poll(self, timeout: float = 0.0) -> bool:
+        if self._peeked:
+            return True
+        try:
+            self._peeked.append(
+                self.inbox.get(timeout=timeout) if timeout else self.inbox.get_nowait()
+            )
+        except queue.Empty:
+            return False
+        return True
+
+    def recv(self) -> Any:
+        if self._peeked:
+            return self._peeked.pop()
+        return self.inbox.get()
+
+    def close(self) -> None:
+        pass
+
+
+def writer_main(conn: Any, root: str, rerun_url: str | None, abort: Any) -> None:
+    """The writer's loop (child process or thread): render, write, report. Owns Rerun."""
+    _Writer(conn, Path(root), rerun_url, abort).run()
+
+
+class _Writer:
+    def __init__(self, conn: Any, root: Path, rerun_url: str | None, abort: Any) -> None:
+        self.conn = conn
+        self.root = root
+        self.rerun_url = rerun_url
+        self.abort = abort
+        self.fault: str | None = None
+        self.pid = os.getpid()
+        self.parent = os.getppid()
+
+    def emit(self, *event: Any) -> None:
+        with contextlib.suppress(OSError, ValueError):
+            self.conn.send(event)
+
+    def run(self) -> None:
+        from service import recording  # Rerun is imported by the writer only
+
+        self.recording = recording
+        live = recording.LiveViewer(self.rerun_url) if self.rerun_url else None
+        self.emit("ready")
+        try:
+            while not self.abort.is_set():
+                if not self.conn.poll(_RETRY_DELAYS[-1] if self.fault else _MAINTENANCE_PERIOD):
+                    if self.fault is not None:
+                        self.probe()
+                    if os.getppid() != self.parent:
+                        return  # the server died (SIGKILL): it will restart and recover
+                    continue
+                batch, stop = self.take_batch()
+                for rrd in self.process_batch(batch):
+                    if live is not None:
+                        live.send(rrd)
+                if stop:
+                    break
+        finally:
+            if live is not None:
+                live.close()
+            with contextlib.suppress(Exception):
+                recording.cleanup()
+            self.emit("exit")
+
+    def take_batch(self) -> tuple[list[tuple], bool]:
+        """The jobs already waiting, up to ``_BATCH``; True when the parent said stop."""
+        batch: list[tuple] = []
+        while len(batch) < _BATCH:
+            try:
+                job = self.conn.recv()
+            except (EOFError, OSError):
+                return batch, True
+            if job is None:
+                return batch, True
+            batch.append(job)
+            if os.getppid() != self.parent or not self.conn.poll(0):
+                break
+        return batch, False
+
+    def process_batch(self, jobs: list[tuple]) -> list[bytes]:
+        """Render ``jobs`` side by side (their flushes overlap); failures take the slow path."""
+        if os.getppid() != self.parent:
+            return []  # the server died (SIGKILL): it will restart and recover these
+        if len(jobs) == 1 or self.fault is not None:
+            return [rrd for rrd in map(self.process, jobs) if rrd is not None]
+        started: dict[int, tuple[Any, float]] = {}
+        for k, job in enumerate(jobs):
+            try:
+                entry = self.load(job)
+                t0 = time.perf_counter()
+                started[k] = (self.recording.begin(job[1], job[0], job[2], *entry), t0)
+            except Exception:
+                log.debug("batched render of %s failed; retrying alone", job[0], exc_info=True)
+        done = []
+        for k, job in enumerate(jobs):
+            rrd = None
+            if k in started:
+                pending, t0 = started[k]
+                try:
+                    rrd, visuals_error = self.recording.finish(pending)
+                    self.write(job, rrd, visuals_error, t0)
+                except Exception:
+                    log.debug("batched render of %s failed; retrying alone", job[0], exc_info=True)
+                    rrd = None
+            if rrd is None:
+                rrd = self.process(job)
+            if rrd is not None:
+                done.append(rrd)
+        self.recording.cleanup()
+        return done
+
+    def set_fault(self, reason: str) -> None:
+        if self.fault != reason:
+            self.emit("fault", reason)
+        self.fault = reason
+
+    def clear_fault(self) -> None:
+        if self.fault is not None:
+            self.emit("ok")
+        self.fault = None
+
+    def process(self, job: tuple) -> bytes | None:
+        rid, endpoint, created_ns = job[0], job[1], job[2]
+        attempts = 0
+        retry = 0
+        while True:
+            try:
+                rrd = self.render(job)
+            except OSError as exc:
+                # Disk trouble: the spool keeps the entry; retry until it can be written.
+                self.set_fault(f"cannot write recordings in {self.root}: {exc}")
+            except Exception as exc:
+                attempts += 1
+                log.exception("rendering recording %s failed (attempt %d)", rid, attempts)
+                self.set_fault(f"rendering failed: {type(exc).__name__}: {exc}")
+                if attempts >= _RENDER_ATTEMPTS:
+                    reason = f"{type(exc).__name__}: {exc}"
+                    day = day_of(created_ns)
+                    with contextlib.suppress(OSError):
+                        _append_index(self.root, day, rid, endpoint, created_ns, "failed", None)
+                    self.emit("failed", rid, reason, day)
+                    return None
+            else:
+                self.clear_fault()
+                return rrd
+            delay = _RETRY_DELAYS[min(retry, len(_RETRY_DELAYS) - 1)]
+            retry += 1
+            if self.abort.wait(delay) or os.getppid() != self.parent:
+                return None  # shutting down: the entry stays in the spool
+
+    @staticmethod
+    def load(job: tuple) -> tuple[dict, dict]:
+        """The request and response of a job, read back from its spool line."""
+        rid, _, _, seg_path, offset, length = job
+        with open(seg_path, "rb") as f:
+            f.seek(offset)
+            raw = f.read(length)
+        entry = json.loads(raw)
+        if entry.get("id") != rid:
+            raise ValueError(f"spool entry at {seg_path}:{offset} is not {rid}")
+        return entry["request"], entry["response"]
+
+    def render(self, job: tuple) -> bytes:
+        request, response = self.load(job)
+        started = time.perf_counter()
+        rrd, visuals_error = self.recording.render(job[1], job[0], job[2], request, response)
+        self.write(job, rrd, visuals_error, started)
+        return rrd
+
+    def write(self, job: tuple, rrd: bytes, visuals_error: str | None, started: float) -> None:
+        """``rrd`` to ``<day>/<id>.rrd``: temporary file, fsync, rename; index line; report."""
+        rid, endpoint, created_ns = job[0], job[1], job[2]
+        day = day_of(created_ns)
+        day_dir = self.root / day
+        day_dir.mkdir(exist_ok=True)
+        final = day_dir / f"{rid}.rrd"
+        tmp = day_dir / f".{rid}.{self.pid}.tmp"  # per process: a restarted writer never collides
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                _write_all(fd, rrd)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(tmp, final)
+        except OSError:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        _append_index(self.root, day, rid, endpoint, created_ns, "kept", len(rrd))
+        self.emit("done", rid, len(rrd), time.perf_counter() - started, visuals_error, day)
+
+    def probe(self) -> None:
+        """While faulted with nothing to retry: can we write and render again?"""
+        try:
+            _probe(self.root)
+            self.recording.render("probe", "0" * 32, time.time_ns(), {}, {})
+        except Exception as exc:
+            log.debug("probe failed: %s", exc)
+        else:
+            self.clear_fault()
+
+
+def _append_index(
+    root: Path, day: str, rid: str, endpoint: str, created_ns: int, status: str, size: int | None
+) -> None:
+    line = json.dumps(
+        {"id": rid, "endpoint": endpoint, "created_ns": created_ns, "status": status, "size": size},
+        separators=(",", ":"),
+    )
+    (root / day).mkdir(exist_ok=True)
+    with open(root / day / INDEX_FILE, "a", encoding="utf-8") as f:
+        f.write(line + "\n")
+
+
 class _Dropped(Exception):
     pass
 
@@ -870,3 +1194,15 @@ def _read_index(path: Path) -> dict[str, tuple[str, int, str]]:
         except (ValueError, KeyError, TypeError):
             continue
     return meta
+
+
+def _writer_process(argv: list[str]) -> None:
+    """``python -m service.recorder --writer FD ROOT [RERUN_URL]``: the writer process."""
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s recording-writer: %(message)s")
+    fd, root = int(argv[1]), argv[2]
+    rerun_url = argv[3] if len(argv) > 3 else None
+    writer_main(Connection(fd), root, rerun_url, threading.Event())
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--writer"]:
+    _writer_process(sys.argv[1:])

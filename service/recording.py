@@ -12,11 +12,12 @@ What each recording holds (entity paths need no request id: one recording per re
 - ``/request``, ``/response``: the JSON bodies as Markdown text documents; ``/summary``: the result
   in a table. ``/error`` only when the endpoint's visuals raised (the recording is still saved).
 - ``/cycle-time``: ``/rack/*`` the rack face (L × H in the x-z plane), the I/O point, the FEM 9.851
-  points and dual-cycle path, the job paths; ``/rack/crane`` (with its mast) and ``/crane/x``,
-  ``/crane/z`` animated on the ``t`` timeline through the jobs (or the FEM cycles when there are
+  points and dual-cycle path (``/rack/fem``), the job paths; ``/rack/crane`` (with its mast) and
+  ``/crane/position`` (x and z) animated on the ``t`` timeline through the jobs (or the FEM
   no jobs); ``/crane/events`` when each leg and handling starts; ``/jobs/cycle_time`` a bar chart.
-- ``/plan``: ``/plan/{position,velocity,acceleration}/axis_<i>`` series on ``t`` (one
-  ``send_columns`` each); ``/family/<quantity>/axis_<i>/alt_<j>`` the ``compare_n`` family;
+- ``/plan``: ``/plan/{position,velocity,acceleration}``, one series per axis on ``t`` (one
+  ``send_columns`` each); ``/family/<quantity>`` the ``compare_n`` family (one series per
+  alternative and axis);
   ``/space`` the path in axis space for 2 or 3 axes, with a point moving along it.
 - ``/distance``: ``/distance/a``, ``/distance/b`` (or ``/distance/obstacles/*`` and
   ``/distance/nearest``) as 3D shapes, ``/distance/witnesses`` and ``/distance/segment`` between
@@ -95,18 +96,27 @@ def _axis_color(i: int) -> tuple[int, int, int]:
 # ============================================================================ rendering
 
 
-def render(
+class Pending:
+    """A recording logged but not yet finished (see :func:`begin` and :func:`finish`)."""
+
+    def __init__(self, rec: rr.RecordingStream, stream: Any, visuals_error: str | None) -> None:
+        self.rec = rec
+        self.stream = stream
+        self.visuals_error = visuals_error
+
+
+def begin(
     endpoint: str,
     request_id: str,
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
-) -> tuple[bytes, str | None]:
-    """Render one request's recording; returns the complete ``.rrd`` bytes and a visuals error.
+) -> Pending:
+    """Log one request's recording into a new stream (not flushed yet).
 
     The endpoint's visuals are logged by ``log_<endpoint>``; if that raises, the recording is
-    still produced with the documents and an ``/error`` document, and the error is returned.
-    Errors of Rerun itself propagate (the recorder retries). Writer thread only.
+    still produced with the documents and an ``/error`` document, and the error is kept in
+    ``visuals_error``. Errors of Rerun itself propagate. Writer thread only.
     """
     rec = rr.RecordingStream(APP_ID, recording_id=request_id, send_properties=False)
     try:
@@ -114,7 +124,6 @@ def render(
         rec.set_log_tick_enabled(False)
         stream = rr.binary_stream(rec)
         rec.send_recording_name(f"{endpoint} {request_id}")
-        rec.send_recording_start_time_nanos(created_ns)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _log_documents(rec, endpoint, request_id, created_ns, request, response)
         visuals_error = None
@@ -137,14 +146,41 @@ def render(
         rec.log_file_from_contents(
             "blueprint.rbl", blueprint_bytes(blueprint_key(endpoint, request, response))
         )
+    except BaseException:
+        rec.disconnect()
+        raise
+    return Pending(rec, stream, visuals_error)
+
+
+def finish(pending: Pending) -> tuple[bytes, str | None]:
+    """Flush and close a recording: its complete ``.rrd`` bytes (footer included)."""
+    rec = pending.rec
+    try:
         rec.flush()
         rec.disconnect()  # writes the footer
-        data = stream.read(flush=True) or b""
+        data = pending.stream.read(flush=True) or b""
     finally:
         rec.disconnect()
-        del rec
+        pending.rec = pending.stream = None
+    return data, pending.visuals_error
+
+
+def render(
+    endpoint: str,
+    request_id: str,
+    created_ns: int,
+    request: dict[str, Any],
+    response: dict[str, Any],
+) -> tuple[bytes, str | None]:
+    """One recording, start to end: the ``.rrd`` bytes and the visuals error (or None).
+
+    The writer renders several at once with :func:`begin` / :func:`finish` (their flushes
+    overlap), then calls :func:`cleanup` once.
+    """
+    try:
+        return finish(begin(endpoint, request_id, created_ns, request, response))
+    finally:
         cleanup()
-    return data, visuals_error
 
 
 def cleanup() -> None:
@@ -192,8 +228,24 @@ class LiveViewer:
 # ============================================================================ documents
 
 
+def _json_text(obj: Any, depth: int = 0) -> str:
+    """JSON with the first two levels of keys one per line and the values compact.
+
+    As readable as ``indent=2`` for these bodies, and uses the C encoder (``indent`` falls
+    back to the pure-Python one: ~2 ms per recording for a 100-sample plan).
+    """
+    compact = json.JSONEncoder(ensure_ascii=False, allow_nan=True, separators=(", ", ": "))
+    if not isinstance(obj, dict) or not obj or depth >= 2:
+        return compact.encode(obj)
+    pad = "  " * (depth + 1)
+    items = ",\n".join(
+        f"{pad}{compact.encode(str(k))}: {_json_text(v, depth + 1)}" for k, v in obj.items()
+    )
+    return "{\n" + items + "\n" + "  " * depth + "}"
+
+
 def _json_block(obj: Any) -> str:
-    text = json.dumps(obj, indent=2, ensure_ascii=False, allow_nan=True)
+    text = _json_text(obj)
     if len(text) > MAX_DOCUMENT_CHARS:
         cut = len(text) - MAX_DOCUMENT_CHARS
         text = text[:MAX_DOCUMENT_CHARS] + f"\n… ({cut:,} more characters not shown)"
@@ -345,10 +397,6 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
             triangle_indices=[[0, 1, 2], [0, 2, 3]],
             albedo_factor=[70, 74, 86, 255],
         ),
-        static=True,
-    )
-    rec.log(
-        "rack/outline",
         rr.LineStrips3D([[*corners, corners[0]]], colors=[(90, 90, 100)], radii=[size * 0.002]),
         static=True,
     )
@@ -360,18 +408,14 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
     fem = response["fem_9851"]
     p1, p2 = tuple(fem["p1"]), tuple(fem["p2"])
     rec.log(
-        "rack/fem/points",
+        "rack/fem",
         rr.Points3D(
             [xyz(p1), xyz(p2)],
             labels=["P1 = (L/5, 2H/3)", "P2 = (2L/3, H/5)"],
             radii=[size * 0.007],
             colors=[(230, 60, 150)],
         ),
-        static=True,
-    )
-    rec.log(
-        "rack/fem/dual_cycle",
-        rr.LineStrips3D(
+        rr.LineStrips3D(  # the FEM 9.851 dual cycle I/O -> P1 -> P2 -> I/O
             [[xyz(io), xyz(p1), xyz(p2), xyz(io)]], colors=[(230, 60, 150)], radii=[size * 0.002]
         ),
         static=True,
@@ -418,17 +462,29 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
     rec.send_columns(
         "rack/crane", indexes=index, columns=rr.Points3D.columns(positions=np.c_[x, 0 * x, z])
     )
-    mast = np.stack([np.c_[x, 0 * x, 0 * x], np.c_[x, 0 * x, np.full_like(x, H)]], axis=1)
+    # The mast: a thin full-height box moving with the crane (one vectorised column).
     rec.log(
         "rack/mast",
-        rr.LineStrips3D.from_fields(colors=[(255, 60, 60)], radii=[size * 0.002]),
+        rr.Boxes3D.from_fields(
+            half_sizes=[[size * 0.002, size * 0.002, H / 2]],
+            colors=[(255, 60, 60)],
+            fill_mode=rr.components.FillMode.Solid,
+        ),
         static=True,
     )
-    rec.send_columns("rack/mast", indexes=index, columns=rr.LineStrips3D.columns(strips=list(mast)))
-    rec.log("crane/x", rr.SeriesLines(names="x (travel) [m]", colors=[_axis_color(0)]), static=True)
-    rec.log("crane/z", rr.SeriesLines(names="z (lift) [m]", colors=[_axis_color(1)]), static=True)
-    _series(rec, "crane/x", t, x)
-    _series(rec, "crane/z", t, z)
+    rec.send_columns(
+        "rack/mast",
+        indexes=index,
+        columns=rr.Boxes3D.columns(centers=np.c_[x, 0 * x, np.full_like(x, H / 2)]),
+    )
+    rec.log(
+        "crane/position",
+        rr.SeriesLines(
+            names=["x (travel) [m]", "z (lift) [m]"], colors=[_axis_color(0), _axis_color(1)]
+        ),
+        static=True,
+    )
+    _series(rec, "crane/position", t, np.c_[x, z])
     rec.send_columns(
         "crane/events",
         indexes=[rr.TimeColumn("t", duration=np.asarray(ev_t))],
@@ -480,16 +536,17 @@ def _crane_motion(
     steps = _crane_schedule(cycles, tlu)
     legs = sum(1 for s in steps if s[0] == "leg")
     per_leg = int(min(32, max(2, CRANE_SAMPLES // max(legs, 1))))
-    durations = {}
+    nominal = {}
     for k, (kind, _, p, q, _) in enumerate(steps):
         if kind == "leg":
-            durations[k] = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
+            nominal[k] = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
+    durations = dict(nominal)
     if travel_times is not None:
         for c, total in enumerate(travel_times):
             own = [k for k, s in enumerate(steps) if s[0] == "leg" and s[4] == c]
-            nominal = sum(durations[k] for k in own)
+            planned = sum(nominal[k] for k in own)
             for k in own:
-                durations[k] *= total / nominal if nominal > 0 else 0.0
+                durations[k] = nominal[k] * total / planned if planned > 0 else 0.0
     start = cycles[0][1][0] if cycles else (0.0, 0.0)
     times, xs, zs = [0.0], [float(start[0])], [float(start[1])]
     ev_t: list[float] = []
@@ -510,8 +567,7 @@ def _crane_motion(
             f"{_g(duration, 4)} s"
         )
         local = np.linspace(0.0, duration, per_leg)[1:]
-        nominal = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
-        own = local * (nominal / duration) if duration > 0 else local
+        own = local * (nominal[k] / duration) if duration > 0 else local
         times.extend(now + local)
         xs.extend(_axis_motion(p[0], q[0] - p[0], x_axis, own))
         zs.extend(_axis_motion(p[1], q[1] - p[1], z_axis, own))
@@ -530,16 +586,19 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
     t = np.asarray(samples["time"], dtype=np.float64)
     series = {q: np.asarray(samples[q], dtype=np.float64) for q in _PLAN_QUANTITIES}
     m = series["position"].shape[0]
+    # One entity per quantity, one scalar per axis in each row: a single chunk per plot.
     for quantity, unit in _PLAN_QUANTITIES.items():
-        values = series[quantity].reshape(m, -1)
-        for i in range(m):
-            path = f"plan/{quantity}/axis_{i}"
-            rec.log(
-                path,
-                rr.SeriesLines(names=f"axis {i} [{unit}]", colors=[_axis_color(i)], widths=[2.0]),
-                static=True,
-            )
-            _series(rec, path, t, values[i])
+        path = f"plan/{quantity}"
+        rec.log(
+            path,
+            rr.SeriesLines(
+                names=[f"axis {i} [{unit}]" for i in range(m)],
+                colors=[_axis_color(i) for i in range(m)],
+                widths=[2.0] * m,
+            ),
+            static=True,
+        )
+        _series(rec, path, t, series[quantity].reshape(m, -1).T)
 
     alternatives = response.get("alternatives") or []
     if alternatives:
@@ -549,17 +608,22 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
         ft = np.linspace(0.0, end, FAMILY_SAMPLES)
         shown = min(m, FAMILY_AXES)
         count = len(alternatives)
+        curves: dict[str, list[np.ndarray]] = {q: [] for q in _PLAN_QUANTITIES}
+        names, colors = [], []
         for j, alt in enumerate(alternatives):
             pos, vel, acc = trapezoid.evaluate(
                 current, target, alt["axis_durations"], float(alt["n"]), ft
             )
             name = f"n = {_g(alt['n'], 4)}" + ("" if alt.get("within_limits", True) else " (!)")
             for quantity, values in (("position", pos), ("velocity", vel), ("acceleration", acc)):
-                for i in range(shown):
-                    path = f"family/{quantity}/axis_{i}/alt_{j}"
-                    style = rr.SeriesLines(names=f"axis {i}, {name}", colors=[_ramp(j, count)])
-                    rec.log(path, style, static=True)
-                    _series(rec, path, ft, values[i])
+                curves[quantity].extend(values[:shown])
+            names.extend(f"axis {i}, {name}" for i in range(shown))
+            colors.extend(_ramp(j, count) for _ in range(shown))
+        # Series k of /family/<quantity> is alternative k // shown, axis k % shown.
+        for quantity, values in curves.items():
+            path = f"family/{quantity}"
+            rec.log(path, rr.SeriesLines(names=names, colors=colors), static=True)
+            _series(rec, path, ft, np.stack(values, axis=1))
 
     if 2 <= m <= 3:
         p = series["position"].reshape(m, -1).T
@@ -583,11 +647,7 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
         rec.log(
             "space/path",
             rr.LineStrips3D([p[order]], colors=[(170, 170, 170)], radii=[extent * 0.004]),
-            static=True,
-        )
-        rec.log(
-            "space/ends",
-            rr.Points3D(
+            rr.Points3D(  # the two ends
                 ends,
                 labels=["current", "target"],
                 colors=[(230, 230, 230)],
@@ -1051,8 +1111,6 @@ LOGGERS: dict[str, Callable[[rr.RecordingStream, dict[str, Any], dict[str, Any]]
 }
 
 
-#: The blueprint and selection panels start collapsed: the views get the room.
-_PANELS = (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))
 #: Time-series plots show the whole motion, not a window around the time cursor.
 _WHOLE_TIME = rrb.archetypes.TimeAxis(
     view_range=rrb.TimeRange(
@@ -1084,7 +1142,6 @@ def _blueprint_cycle_time(jobs: bool) -> rrb.Blueprint:
                     eye_controls=rrb.EyeControls3D(
                         position=[0.0, -0.9, 0.03], look_target=[0.0, 0.0, 0.0], eye_up=[0, 0, 1]
                     ),
-                    line_grid=rrb.LineGrid3D(visible=False),
                 ),
                 rrb.TimeSeriesView(
                     origin="/crane", name="Crane position [m] over t", axis_x=_WHOLE_TIME
@@ -1094,7 +1151,6 @@ def _blueprint_cycle_time(jobs: bool) -> rrb.Blueprint:
             rrb.Vertical(*right),
             column_shares=[3, 2],
         ),
-        *_PANELS,
         rrb.TimePanel(timeline="t"),
     )
 
@@ -1135,7 +1191,6 @@ def _blueprint_plan(family: bool, space: bool) -> rrb.Blueprint:
             rrb.Vertical(*right),
             column_shares=[3, 2],
         ),
-        *_PANELS,
         rrb.TimePanel(timeline="t"),
     )
 
@@ -1147,7 +1202,6 @@ def _blueprint_distance() -> rrb.Blueprint:
             _documents(),
             column_shares=[3, 1],
         ),
-        *_PANELS,
         rrb.TimePanel(state="collapsed"),
     )
 

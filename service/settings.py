@@ -6,6 +6,7 @@ Only deployment knobs live here; algorithm defaults stay in ``core``.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -44,4 +45,9 @@ class Settings(BaseSettings):
         gt=0,
         description="[s] at shutdown, how long the recording writer may drain its backlog; "
         "what is left stays in the spool and is rendered at the next start.",
+    )
+    recording_writer: Literal["process", "thread"] = Field(
+        "process",
+        description="Where recordings are rendered: a child process (its own core and GIL) or a "
+        "thread of the server (used by tests that inject faults).",
     )

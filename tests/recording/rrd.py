@@ -51,8 +51,9 @@ class Recording:
         return np.concatenate(ts) if ts else np.array([]), values
 
     def scalars(self, entity: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(t [s], values)`` with ``values[k, i]`` series ``i`` (e.g. axis i) at ``t[k]``."""
         t, values = self.series(entity)
-        return t, np.array([v[0] for v in values], dtype=np.float64)
+        return t, np.array(values, dtype=np.float64).reshape(len(t), -1)
 
 
 def read(path: str | Path) -> Recording:

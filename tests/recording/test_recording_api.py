@@ -70,7 +70,12 @@ def test_list_newest_first_with_filters_and_pages(client):
     assert client.get("/recordings", params={"since": future}).json()["items"] == []
 
 
-def test_get_recording_file_pending_and_unknown(client, monkeypatch):
+def test_get_recording_file_pending_and_unknown(make_client, settings, monkeypatch):
+    with make_client(settings.model_copy(update={"recording_writer": "thread"})) as client:
+        _file_pending_unknown(client, monkeypatch)
+
+
+def _file_pending_unknown(client, monkeypatch):
     out = post(client, "cycle-time", CYCLE).json()
     assert client.app.state.recorder.wait_idle(30)
     r = client.get(f"/recordings/{out['recording_id']}")
@@ -81,13 +86,13 @@ def test_get_recording_file_pending_and_unknown(client, monkeypatch):
     assert r.content == path.read_bytes()
 
     gate = threading.Event()
-    real = recording.render
+    real = recording.begin
 
     def held(*args, **kwargs):
         gate.wait(10)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(recording, "render", held)
+    monkeypatch.setattr(recording, "begin", held)
     pending = post(client, "cycle-time", CYCLE).json()["recording_id"]
     r = client.get(f"/recordings/{pending}")
     assert r.status_code == 202
@@ -139,11 +144,16 @@ def test_only_catalogued_files_are_served(client, recordings_dir):
     assert client.get(f"/recordings/{'e' * 32}").status_code == 404
 
 
-def test_a_broken_writer_never_fails_a_request(client, monkeypatch):
+def test_a_broken_writer_never_fails_a_request(make_client, settings, monkeypatch):
+    with make_client(settings.model_copy(update={"recording_writer": "thread"})) as client:
+        _broken_writer(client, monkeypatch)
+
+
+def _broken_writer(client, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("rerun exploded")
 
-    monkeypatch.setattr(recording, "render", broken)
+    monkeypatch.setattr(recording, "begin", broken)
     recorder = client.app.state.recorder
     first = post(client, "cycle-time", CYCLE)
     assert first.json()["recording"] == "kept"

@@ -95,6 +95,8 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
     port = free_port()
     log = tmp_path / "server.log"
     proc = start_server(recordings, port, log)
+    writers = _children(proc.pid)  # the recording writer process
+    assert writers, "no writer process"
     try:
         received = asyncio.run(burst(port, total=900, concurrency=24, kill_after=450, proc=proc))
         proc.wait(10)
@@ -104,6 +106,11 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
             proc.wait(10)
     assert proc.returncode == -signal.SIGKILL
     assert len(received) >= 450
+    # The orphaned writer notices its parent is gone and exits (it does not keep writing).
+    deadline = time.monotonic() + 20
+    while any(_alive(pid) for pid in writers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in writers), "orphaned writer still running"
     on_disk = {p.stem for p in recordings.glob("*/*.rrd")}
     missing_at_kill = [rid for rid in received if rid not in on_disk]
 
@@ -137,8 +144,31 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
     assert written_after_restart >= len(missing_at_kill)
     print(
         f"kill test: {len(received)} acknowledged, {len(missing_at_kill)} not yet on disk at the "
-        f"SIGKILL, {written_after_restart:.0f} rendered after the restart, 0 lost"
+        f"SIGKILL (after the orphaned writer exited), {written_after_restart:.0f} rendered after "
+        "the restart, 0 lost"
     )
+
+
+def _children(pid: int) -> list[int]:
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        kids = [
+            int(k)
+            for task in Path(f"/proc/{pid}/task").iterdir()
+            for k in (task / "children").read_text().split()
+        ]
+        if kids:
+            return kids
+        time.sleep(0.1)
+    return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ("Z", "X")
 
 
 def _path(recordings: Path, rid: str) -> Path:

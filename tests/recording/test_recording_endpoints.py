@@ -66,8 +66,8 @@ def test_cycle_time_recording(client, accelerations):
     out, rec = record(client, "cycle-time", body)
 
     for entity in ("/request", "/response", "/summary", "/rack/face", "/rack/io",
-                   "/rack/fem/points", "/rack/jobs", "/rack/crane", "/rack/mast", "/crane/x",
-                   "/crane/z", "/crane/events", "/jobs/cycle_time"):  # fmt: skip
+                   "/rack/fem", "/rack/jobs", "/rack/crane", "/rack/mast", "/crane/position",
+                   "/crane/events", "/jobs/cycle_time"):  # fmt: skip
         assert entity in rec.entities, entity
     requested = document_json(rec, "/request")
     assert {k: requested[k] for k in body} == body
@@ -79,7 +79,7 @@ def test_cycle_time_recording(client, accelerations):
     assert close32(face, [[0, 0, 0], [L, 0, 0], [L, 0, H], [0, 0, H]])
     p1, p2 = out["fem_9851"]["p1"], out["fem_9851"]["p2"]
     assert close32(
-        rec.value("/rack/fem/points", "Points3D:positions"), [[p1[0], 0, p1[1]], [p2[0], 0, p2[1]]]
+        rec.value("/rack/fem", "Points3D:positions"), [[p1[0], 0, p1[1]], [p2[0], 0, p2[1]]]
     )
     strips = rec.value("/rack/jobs", "LineStrips3D:strips")
     assert len(strips) == len(out["jobs"])
@@ -91,9 +91,9 @@ def test_cycle_time_recording(client, accelerations):
 
     # The crane animation runs the jobs back to back: it ends when they end, it is at the I/O
     # point between jobs, and it stays on the rack face.
-    t, x = rec.scalars("/crane/x")
-    tz, z = rec.scalars("/crane/z")
-    assert np.array_equal(t, tz) and np.all(np.diff(t) >= 0)
+    t, xz = rec.scalars("/crane/position")
+    x, z = xz[:, 0], xz[:, 1]
+    assert np.all(np.diff(t) >= 0)
     assert t[0] == 0.0 and t[-1] == pytest.approx(out["jobs_total_time"], rel=1e-9)
     assert np.all((x >= -1e-9) & (x <= L + 1e-9) & (z >= -1e-9) & (z <= H + 1e-9))
     ends = np.cumsum([j["cycle_time"] for j in out["jobs"]])
@@ -114,7 +114,7 @@ def test_cycle_time_without_jobs_animates_fem_cycles(client):
     body = {k: v for k, v in CYCLE.items() if k != "jobs"}
     out, rec = record(client, "cycle-time", body)
     assert "/rack/jobs" not in rec.entities and "/jobs/cycle_time" not in rec.entities
-    t, _ = rec.scalars("/crane/x")
+    t, _ = rec.scalars("/crane/position")
     # FEM single via P1, single via P2, dual: 2 + 2 + 4 handlings, and the FEM travel times.
     fem = out["fem_9851"]
     total = 2 * (fem["single"] - 2 * 10.0) + 8 * 10.0 + (fem["dual"] - 4 * 10.0)
@@ -133,14 +133,18 @@ PLAN = {
 }
 
 
+UNITS = {"position": "m", "velocity": "m/s", "acceleration": "m/s²"}
+
+
 def test_plan_recording_series_equal_the_samples(client):
     out, rec = record(client, "plan", PLAN)
     samples = out["samples"]
     for quantity in ("position", "velocity", "acceleration"):
-        for axis, values in enumerate(samples[quantity]):
-            t, v = rec.scalars(f"/plan/{quantity}/axis_{axis}")
-            assert np.allclose(t, samples["time"], rtol=0, atol=1e-9)
-            assert np.array_equal(v, values), (quantity, axis)  # float64, exact
+        t, v = rec.scalars(f"/plan/{quantity}")
+        assert np.allclose(t, samples["time"], rtol=0, atol=1e-9)
+        assert np.array_equal(v.T, samples[quantity]), quantity  # float64, exact
+        names = rec.value(f"/plan/{quantity}", "SeriesLines:names")
+        assert names == [f"axis {i} [{u}]" for i, u in enumerate([UNITS[quantity]] * 3)]
     assert "/space/path" in rec.entities  # 3 axes: the path in axis space
     assert not any(e.startswith("/family") for e in rec.entities)
     assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN}
@@ -157,10 +161,14 @@ def test_plan_recording_compare_n_family(client):
     out, rec = record(client, "plan", body)
     alternatives = out["alternatives"]
     assert len(alternatives) == 9
+    _, positions = rec.scalars("/family/position")
+    _, velocities = rec.scalars("/family/velocity")
+    _, accelerations = rec.scalars("/family/acceleration")
+    names = rec.value("/family/position", "SeriesLines:names")
+    assert positions.shape[1] == len(names) == len(alternatives)  # one axis: one series per n
     for j, alt in enumerate(alternatives):
-        _, pos = rec.scalars(f"/family/position/axis_0/alt_{j}")
-        _, vel = rec.scalars(f"/family/velocity/axis_0/alt_{j}")
-        _, acc = rec.scalars(f"/family/acceleration/axis_0/alt_{j}")
+        pos, vel, acc = positions[:, j], velocities[:, j], accelerations[:, j]
+        assert names[j] == f"axis 0, n = {alt['n']:.4g}"
         assert pos[0] == 0.0 and pos[-1] == pytest.approx(1.0, abs=1e-12)
         # eq 16 and eq 33 as reported in the response: the curve's peaks
         assert vel.max() == pytest.approx(alt["peak_velocity"][0], rel=1e-9)

@@ -23,6 +23,8 @@ RESP = {"answer": 42.0, "ok": True}
 
 
 def make(tmp_path: Path, **overrides) -> Recorder:
+    """A recorder whose writer is a thread, so faults can be injected with monkeypatch."""
+    overrides.setdefault("recording_writer", "thread")
     settings = Settings(recordings_dir=tmp_path / "rec", warmup=False, **overrides)
     return Recorder(settings)
 
@@ -54,22 +56,22 @@ def wait_until(predicate, timeout: float = 15.0) -> bool:
 
 
 class Gate:
-    """Blocks ``recording.render`` in one recorder's writer thread until opened."""
+    """Blocks ``recording.begin`` in one recorder's writer thread until opened."""
 
     def __init__(self, monkeypatch, recorder: Recorder, *, fail_when_opened: bool = False):
         self.event = threading.Event()
         self.entered = threading.Event()
-        real = recording.render
+        real = recording.begin
 
         def gated(*args, **kwargs):
-            if threading.current_thread() is recorder._thread:
+            if threading.current_thread() is recorder._writer.worker:
                 self.entered.set()
                 self.event.wait(30)
                 if fail_when_opened:
                     raise RuntimeError("writer of a 'killed' recorder")
             return real(*args, **kwargs)
 
-        monkeypatch.setattr(recording, "render", gated)
+        monkeypatch.setattr(recording, "begin", gated)
 
     def open(self) -> None:
         self.event.set()
@@ -95,6 +97,26 @@ def test_kept_entries_become_complete_files_and_the_spool_empties(tmp_path):
         index = (rrd_path(r, ids[0]).parent / INDEX_FILE).read_text().splitlines()
         assert {json.loads(line)["id"] for line in index} == set(ids)
         assert r.ready() == (True, "ok (backlog 0)")
+    finally:
+        r.stop()
+
+
+def test_the_writer_process_renders_and_is_restarted_when_killed(tmp_path):
+    r = make(tmp_path, recording_writer="process")
+    r.start()
+    try:
+        first = [rid() for _ in range(5)]
+        assert [r.submit("echo", i, REQ, RESP) for i in first] == ["kept"] * 5
+        assert r.wait_idle(60)
+        victim = r._writer.worker
+        assert victim.pid != os.getpid()
+        ids = [rid() for _ in range(120)]
+        assert [r.submit("echo", i, REQ, RESP) for i in ids] == ["kept"] * 120
+        victim.kill()  # SIGKILL the writer mid-backlog
+        assert r.wait_idle(120)
+        assert r._writer.worker.pid != victim.pid
+        assert all(rrd.is_complete(rrd_path(r, i)) for i in first + ids)
+        assert wait_until(lambda: r.ready()[0])
     finally:
         r.stop()
 
@@ -166,7 +188,7 @@ def test_a_restart_renders_what_the_spool_holds(tmp_path, monkeypatch):
         assert sample(second, "asrs_recordings_written_total", endpoint="echo") == 10
         assert spool_bytes(second) == 0
     finally:
-        first._abort.set()
+        first._writer.abort_event.set()
         gate.open()
         second.stop()
         first.stop(timeout=5)
@@ -213,13 +235,13 @@ def test_recovery_cuts_torn_lines_skips_finished_entries_and_stale_temporaries(t
 def test_stop_drains_the_backlog(tmp_path, monkeypatch):
     r = make(tmp_path)
     r.start()
-    real = recording.render
+    real = recording.begin
 
     def slow(*args, **kwargs):
         time.sleep(0.01)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(recording, "render", slow)
+    monkeypatch.setattr(recording, "begin", slow)
     ids = [rid() for _ in range(60)]
     assert [r.submit("echo", i, REQ, RESP) for i in ids] == ["kept"] * 60
     assert r.backlog() > 0
@@ -254,7 +276,7 @@ def test_stop_after_the_drain_timeout_leaves_the_rest_in_the_spool(tmp_path, mon
 def test_an_unusable_directory_fails_requests_not_the_service(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")
-    r = Recorder(Settings(recordings_dir=blocker / "rec", warmup=False))
+    r = Recorder(Settings(recordings_dir=blocker / "rec", warmup=False, recording_writer="thread"))
     r.start()
     try:
         ok, state = r.ready()
@@ -353,12 +375,12 @@ def test_a_disk_fault_in_the_writer_keeps_the_entry_until_it_can_be_written(tmp_
 def test_a_raising_writer_gives_up_the_entry_then_recovers(tmp_path, monkeypatch):
     r = make(tmp_path)
     r.start()
-    real = recording.render
+    real = recording.begin
 
     def broken(*args, **kwargs):
         raise RuntimeError("rerun exploded")
 
-    monkeypatch.setattr(recording, "render", broken)
+    monkeypatch.setattr(recording, "begin", broken)
     first = rid()
     try:
         assert r.submit("echo", first, REQ, RESP) == "kept"
@@ -368,7 +390,7 @@ def test_a_raising_writer_gives_up_the_entry_then_recovers(tmp_path, monkeypatch
         ok, state = r.ready()
         assert not ok and "rerun exploded" in state
         assert r.submit("echo", rid(), REQ, RESP) == "failed"
-        monkeypatch.setattr(recording, "render", real)
+        monkeypatch.setattr(recording, "begin", real)
         assert wait_until(lambda: r.ready()[0])  # the probe found the writer working again
         again = rid()
         assert r.submit("echo", again, REQ, RESP) == "kept"
@@ -426,7 +448,7 @@ def test_disabled_recorder_records_nothing(tmp_path):
     try:
         assert r.submit("echo", rid(), REQ, RESP) == "disabled"
         assert r.ready() == (True, "disabled")
-        assert r._thread is None
+        assert r._writer is None
     finally:
         r.stop()
 

@@ -1,0 +1,248 @@
+"""Recording on vs off: request latency, sustained recordings per second, a 2,000-request burst.
+
+Two uvicorn servers (one worker each) run side by side on loopback, identical except for
+``ASRS_RECORDING_ENABLED``; the load generator is an httpx async client in this process.
+
+1. **Latency at a load the writer keeps up with**: open-loop ``POST /plan`` at a fixed rate,
+   rounds alternating between the two servers (the recording server's backlog is drained
+   before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio.
+2. **Sustained rate**: closed-loop load at full speed on each server; the recording server's
+   writer is saturated, so recordings written per second over the window is its sustained rate.
+3. **Burst**: 2,000 requests at full speed; every acknowledged recording is then read back
+   (footer found), and the time from the last response to an empty backlog is reported.
+
+Prints a Markdown section (see bench/run.py). Takes about two minutes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parent.parent
+BODY = {  # a typical crane move: 2 axes, 101 samples (the default)
+    "current_position": [0.0, 0.0],
+    "target_position": [44.0, 17.0],
+    "max_velocity": [4.0, 1.0],
+    "max_acceleration": 0.5,
+    "synchronization": "time",
+}
+RATE = 50.0  # [req/s] open-loop rate of part 1
+ROUNDS = 3
+ROUND_SECONDS = 4.0
+SUSTAIN_SECONDS = 8.0
+CONCURRENCY = 16
+BURST = 2000
+TARGET_RATIO = 1.10
+TARGET_RATE = 100.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(recording: bool, recordings_dir: Path) -> tuple[subprocess.Popen, str]:
+    port = free_port()
+    env = {
+        **os.environ,
+        "ASRS_RECORDINGS_DIR": str(recordings_dir),
+        "ASRS_RECORDING_ENABLED": "true" if recording else "false",
+        "ASRS_WARMUP": "false",
+    }
+    env.pop("ASRS_API_KEY", None)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uvicorn", "--factory", "service.app:create_app",
+         "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
+        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{base}/health", timeout=1).status_code == 200:
+                return proc, base
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("server did not start")
+
+
+def metric(base: str, name: str) -> float:
+    total = 0.0
+    for line in httpx.get(f"{base}/metrics", timeout=10).text.splitlines():
+        if line.startswith(name + "{") or line.startswith(name + " "):
+            total += float(line.rsplit(" ", 1)[1])
+    return total
+
+
+def wait_drained(base: str, timeout: float = 120.0) -> float:
+    """Seconds until the recording backlog is empty."""
+    started = time.perf_counter()
+    while time.perf_counter() - started < timeout:
+        if metric(base, "asrs_recording_backlog") == 0:
+            return time.perf_counter() - started
+        time.sleep(0.02)
+    raise RuntimeError("backlog did not drain")
+
+
+async def open_loop(base: str, rate: float, seconds: float) -> list[float]:
+    """Requests at a fixed rate; latency [s] from each request's scheduled time."""
+    latencies: list[float] = []
+    limits = httpx.Limits(max_connections=64)
+    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=30) as client:
+        start = time.perf_counter() + 0.05
+
+        async def one(at: float) -> None:
+            await asyncio.sleep(max(0.0, at - time.perf_counter()))
+            r = await client.post("/plan", json=BODY)
+            assert r.status_code == 200, r.text
+            latencies.append(time.perf_counter() - at)
+
+        await asyncio.gather(*(one(start + k / rate) for k in range(int(rate * seconds))))
+    return latencies
+
+
+async def closed_loop(base: str, concurrency: int, *, seconds=None, count=None):
+    """Full-speed load; returns (responses, elapsed [s], recording states)."""
+    states: list[str] = []
+    ids: list[str] = []
+    limits = httpx.Limits(max_connections=concurrency)
+    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=60) as client:
+        started = time.perf_counter()
+        todo = iter(range(count)) if count is not None else None
+
+        async def worker() -> None:
+            while True:
+                if todo is not None and next(todo, None) is None:
+                    return
+                if seconds is not None and time.perf_counter() - started >= seconds:
+                    return
+                r = await client.post("/plan", json=BODY)
+                assert r.status_code == 200, r.text
+                out = r.json()
+                states.append(out["recording"])
+                if out["recording_id"]:
+                    ids.append(out["recording_id"])
+
+        await asyncio.gather(*(worker() for _ in range(concurrency)))
+        elapsed = time.perf_counter() - started
+    return states, ids, elapsed
+
+
+def pct(values: list[float], q: float) -> float:
+    return statistics.quantiles(values, n=100, method="inclusive")[int(q) - 1]
+
+
+def main() -> None:
+    sys.path.insert(0, str(ROOT))
+    tmp = Path(tempfile.mkdtemp(prefix="bench-recording-"))
+    on, on_base = start_server(True, tmp / "on")
+    off, off_base = start_server(False, tmp / "off")
+    try:
+        for base in (on_base, off_base):  # warm-up: imports, blueprints, connection pools
+            asyncio.run(closed_loop(base, 4, count=200))
+        wait_drained(on_base)
+
+        # 1. latency, alternating rounds
+        lat_on: list[float] = []
+        lat_off: list[float] = []
+        for _ in range(ROUNDS):
+            lat_on += asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS))
+            wait_drained(on_base)
+            lat_off += asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS))
+        p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
+        p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
+
+        # 2. sustained: writer saturated for the whole window
+        w0 = metric(on_base, "asrs_recordings_written_total")
+        states_on, _, el_on = asyncio.run(
+            closed_loop(on_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
+        )
+        w1 = metric(on_base, "asrs_recordings_written_total")
+        backlog_end = metric(on_base, "asrs_recording_backlog")
+        written_rate = (w1 - w0) / el_on
+        http_on = len(states_on) / el_on
+        drain_sustain = wait_drained(on_base)
+        states_off, _, el_off = asyncio.run(
+            closed_loop(off_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
+        )
+        http_off = len(states_off) / el_off
+
+        # 3. burst
+        dropped0 = metric(on_base, "asrs_recordings_dropped_total")
+        failed0 = metric(on_base, "asrs_recordings_failed_total")
+        states, ids, el_burst = asyncio.run(closed_loop(on_base, 32, count=BURST))
+        backlog_burst = metric(on_base, "asrs_recording_backlog")
+        drain = wait_drained(on_base)
+        dropped = metric(on_base, "asrs_recordings_dropped_total") - dropped0
+        failed = metric(on_base, "asrs_recordings_failed_total") - failed0
+        from rerun.chunk import RrdReader
+
+        complete = 0
+        for rid in ids:
+            (path,) = (tmp / "on").glob(f"*/{rid}.rrd")
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                RrdReader(path).recordings()
+            complete += not any("no footer" in str(w.message) for w in caught)
+    finally:
+        for proc in (on, off):
+            proc.terminate()
+            proc.wait(60)
+
+    ratio = p50_on / p50_off
+    kept = states.count("kept")
+    print("## Recording: overhead on the request path, writer throughput, burst\n")
+    print(
+        "Two uvicorn servers (1 worker each), identical but for `ASRS_RECORDING_ENABLED`, on "
+        "loopback; `POST /plan` with 2 axes and 101 samples; httpx async load generator in the "
+        "same machine. Machine noise: the figures that matter are the ratios, measured side by "
+        "side in this run (the load generator shares the 2 cores).\n"
+    )
+    print("| measure | recording on | recording off | ratio on/off | target |")
+    print("|---|---|---|---|---|")
+    print(
+        f"| p50 latency at {RATE:.0f} req/s open loop ({len(lat_on)} + {len(lat_off)} requests, "
+        f"{ROUNDS} alternating rounds) | {p50_on * 1e3:.2f} ms | {p50_off * 1e3:.2f} ms "
+        f"| **{ratio:.2f}** | ≤ {TARGET_RATIO:.2f} |"
+    )
+    print(
+        f"| p90 latency, same runs | {p90_on * 1e3:.2f} ms | {p90_off * 1e3:.2f} ms "
+        f"| {p90_on / p90_off:.2f} | |"
+    )
+    print(
+        f"| HTTP throughput, {CONCURRENCY} concurrent, {SUSTAIN_SECONDS:.0f} s "
+        f"| {http_on:.0f} req/s | {http_off:.0f} req/s | {http_on / http_off:.2f} | |"
+    )
+    print(
+        f"| recordings written per second, writer saturated over that window "
+        f"| **{written_rate:.0f} /s** | | | ≥ {TARGET_RATE:.0f} /s |"
+    )
+    print()
+    print(
+        f"The saturated window left a backlog of {backlog_end:.0f} entries (spooled, durable), "
+        f"drained in {drain_sustain:.1f} s afterwards.\n"
+    )
+    print(
+        f"Burst of {BURST} requests at full speed (32 concurrent): answered in {el_burst:.1f} s "
+        f"({BURST / el_burst:.0f} req/s); {kept} kept, {dropped:.0f} dropped, {failed:.0f} failed; "
+        f"backlog at the last response {backlog_burst:.0f}, drained {drain:.1f} s later; "
+        f"{complete} of {len(ids)} acknowledged recordings read back complete (footer found), "
+        f"**{len(ids) - complete} lost**.\n"
+    )
+
+
+if __name__ == "__main__":
+    main()

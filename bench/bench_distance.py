@@ -105,15 +105,17 @@ def poses(rng: np.random.Generator, reach: float, separated: bool):
     return ta, qa, rotations(qa), tb, qb, rotations(qb)
 
 
-def time_per_call(fn, *arrays) -> float:
-    """Best of REPEATS of the mean time per call over the pose arrays [s]."""
-    best = np.inf
-    rows = list(zip(*arrays, strict=True))
+def time_per_call(*cases) -> list[float]:
+    """Mean time per call [s] of each ``(fn, *arrays)`` case over its pose arrays: the best of
+    REPEATS rounds, the cases interleaved within each round so that machine noise hits all."""
+    prepared = [(fn, list(zip(*arrays, strict=True))) for fn, *arrays in cases]
+    best = [np.inf] * len(prepared)
     for _ in range(REPEATS):
-        t0 = time.perf_counter()
-        for args in rows:
-            fn(*args)
-        best = min(best, (time.perf_counter() - t0) / len(rows))
+        for k, (fn, rows) in enumerate(prepared):
+            t0 = time.perf_counter()
+            for args in rows:
+                fn(*args)
+            best[k] = min(best[k], (time.perf_counter() - t0) / len(rows))
     return best
 
 
@@ -145,23 +147,25 @@ def bench_pairs() -> list[tuple]:
                 y = coal_rt(ta[i], ra[i], tb[i], rb[i])
                 y = y if separated else -y
                 assert abs(x - y) < 1e-4, (name, separated, x, y)
-            t_coal = time_per_call(coal_rt, ta, ra, tb, rb)
-            t_ours = time_per_call(ours, ta, qa, tb, qb)
-            t_coal_q = time_per_call(coal_q, ta, qa, tb, qb)
             # prebuilt bodies / transforms: the algorithm alone (plus the call)
             bodies = [(Body(sa, ta[i], qa[i]), Body(sb, tb[i], qb[i])) for i in range(N_POSES)]
             tfs = [
                 (coal.Transform3s(ra[i], ta[i]), coal.Transform3s(rb[i], tb[i]))
                 for i in range(N_POSES)
             ]
-            t_ours_pre = time_per_call(
-                lambda a, b: distance(a, b).distance, *zip(*bodies, strict=True)
-            )
-            t_coal_pre = time_per_call(
-                lambda t1, t2, ca=ca, cb=cb: coal.distance(
-                    ca, t1, cb, t2, coal.DistanceRequest(), coal.DistanceResult()
-                ),
-                *zip(*tfs, strict=True),
+
+            def ours_pre(a, b):
+                return distance(a, b).distance
+
+            def coal_pre(t1, t2, ca=ca, cb=cb):
+                return coal.distance(ca, t1, cb, t2, coal.DistanceRequest(), coal.DistanceResult())
+
+            t_ours, t_coal, t_coal_q, t_ours_pre, t_coal_pre = time_per_call(
+                (ours, ta, qa, tb, qb),
+                (coal_rt, ta, ra, tb, rb),
+                (coal_q, ta, qa, tb, qb),
+                (ours_pre, *zip(*bodies, strict=True)),
+                (coal_pre, *zip(*tfs, strict=True)),
             )
             rows.append((name, separated, t_ours, t_coal, t_coal_q, t_ours_pre, t_coal_pre))
     return rows

@@ -113,6 +113,12 @@ def pack_rigid(row, position, quat, margin):
 
 
 @njit(**_JIT)
+def pack_vertices(row, verts, position, quat, margin):
+    """``pack_full`` for a hull or polygon without a linear map."""
+    return _pack_core(row, verts, position, quat, np.empty((3, 3)), False, margin)
+
+
+@njit(**_JIT)
 def pack_full(row, verts, position, quat, linear, has_linear, margin):
     """Validate a pose and complete the packed row (see ``_pack_core``)."""
     return _pack_core(row, verts, position, quat, linear, has_linear, margin)
@@ -239,40 +245,56 @@ def _pack_core(row, verts, position, quat, linear, has_linear, margin):
     else:
         row[KIND] = K_DISK
     row[RAD] = rad
-    # exact AABB, padded by a few ulps of its coordinates: closed forms for the common cores,
-    # else six support queries
+    # Exact AABB in closed form (the support of the mapped core along +-e_i), padded by a few
+    # ulps of its coordinates. For a disk of radius r mapped by M, the extent along e_i is
+    # r * |(M_i0, M_i1)|; for a ball, r * |M_i|.
     half2 = 0.0
     kind = int(row[KIND])
-    if kind == K_BOX or kind == K_POINT or kind == K_SEGMENT:
-        h0 = row[P0] if kind == K_BOX else 0.0
-        h1 = row[P1] if kind == K_BOX else 0.0
-        h2 = row[P2] if kind == K_BOX else (row[P0] if kind == K_SEGMENT else 0.0)
-        for i in range(3):
-            e = (
-                abs(row[M + 3 * i]) * h0
-                + abs(row[M + 3 * i + 1]) * h1
-                + abs(row[M + 3 * i + 2]) * h2
-                + rad
-            )
-            c = row[T + i]
-            pad = 8.0 * _EPS * (abs(c) + e) + 1e-300
-            row[HI + i] = c + e + pad
-            row[LO + i] = c - e - pad
-            half2 += e * e
-    else:
-        rt = _tup(row)
-        for i in range(3):
-            dx = 1.0 if i == 0 else 0.0
-            dy = 1.0 if i == 1 else 0.0
-            dz = 1.0 if i == 2 else 0.0
-            p = support_world(rt, verts, dx, dy, dz)
-            m = support_world(rt, verts, -dx, -dy, -dz)
-            hi = p[i] + rad
-            lo = m[i] - rad
-            pad = 8.0 * _EPS * (abs(hi) + abs(lo)) + 1e-300
-            row[HI + i] = hi + pad
-            row[LO + i] = lo - pad
-            half2 += (0.5 * (hi - lo)) ** 2
+    r0, r1, r2 = row[P0], row[P1], row[P2]
+    nv = verts.shape[0] if kind == K_HULL else 0
+    for i in range(3):
+        m0, m1, m2 = row[M + 3 * i], row[M + 3 * i + 1], row[M + 3 * i + 2]
+        c = row[T + i]
+        if kind == K_BOX:
+            hi = c + abs(m0) * r0 + abs(m1) * r1 + abs(m2) * r2
+            lo = 2.0 * c - hi
+        elif kind == K_POINT:
+            hi = c
+            lo = c
+        elif kind == K_SEGMENT:
+            hi = c + abs(m2) * r0
+            lo = 2.0 * c - hi
+        elif kind == K_CYLINDER:
+            hi = c + abs(m2) * r1 + r0 * math.sqrt(m0 * m0 + m1 * m1)
+            lo = 2.0 * c - hi
+        elif kind == K_DISK:
+            hi = c + r0 * math.sqrt(m0 * m0 + m1 * m1)
+            lo = 2.0 * c - hi
+        elif kind == K_CONE:
+            apex = c + m2 * r1
+            base = c - m2 * r1
+            rim = r0 * math.sqrt(m0 * m0 + m1 * m1)
+            hi = max(apex, base + rim)
+            lo = min(apex, base - rim)
+        elif kind == K_ELLIPSOID or kind == K_CAPSULE:
+            hl = r1 if kind == K_CAPSULE else 0.0
+            hi = c + abs(m2) * hl + r0 * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            lo = 2.0 * c - hi
+        else:  # hull: one pass over the mapped vertices
+            hi = -np.inf
+            lo = np.inf
+            for j in range(nv):
+                x = m0 * verts[j, 0] + m1 * verts[j, 1] + m2 * verts[j, 2]
+                hi = max(hi, x)
+                lo = min(lo, x)
+            hi += c
+            lo += c
+        hi += rad
+        lo -= rad
+        pad = 8.0 * _EPS * (abs(hi) + abs(lo)) + 1e-300
+        row[HI + i] = hi + pad
+        row[LO + i] = lo - pad
+        half2 += (0.5 * (hi - lo)) ** 2
     if not half2 <= 1e14:
         return 5
     row[SIZE] = math.sqrt(half2)
@@ -874,35 +896,29 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
     """
     maxv = maxit + 8
     maxf = 2 * maxv + 8
-    nst = 3 * maxf + 8
-    # two allocations, carved into views (each allocation costs ~50-100 ns)
-    fblock = np.empty(maxv * 9 + maxf * 4)
-    V = fblock[: maxv * 9].reshape((maxv, 9))
-    fn = fblock[maxv * 9 :].reshape((maxf, 4))
-    iblock = np.empty(maxf * 10 + 6 * nst, dtype=np.int64)
-    fv = iblock[: 3 * maxf].reshape((maxf, 3))
-    fadj = iblock[3 * maxf : 6 * maxf].reshape((maxf, 3))
-    fadje = iblock[6 * maxf : 9 * maxf].reshape((maxf, 3))
-    alive = iblock[9 * maxf : 10 * maxf]
-    o = 10 * maxf
-    freelist = iblock[o : o + nst]
-    stack_f = iblock[o + nst : o + 2 * nst]
-    stack_e = iblock[o + 2 * nst : o + 3 * nst]
-    hz_f = iblock[o + 3 * nst : o + 4 * nst]
-    hz_e = iblock[o + 4 * nst : o + 5 * nst]
-    newf = iblock[o + 5 * nst : o + 6 * nst]
+    nst = 2 * maxf + 8
+    # two allocations sliced into views (no reshape: that calls a runtime helper)
+    VF = np.empty((maxv + maxf, 9))
+    V = VF[:maxv]
+    fn = VF[maxv:, 0:4]
+    II = np.empty((maxf + nst, 10), dtype=np.int64)
+    fv = II[:maxf, 0:3]
+    fadj = II[:maxf, 3:6]
+    fadje = II[:maxf, 6:9]
+    alive = II[:maxf, 9]
+    freelist = II[maxf:, 0]
+    stack_f = II[maxf:, 1]
+    stack_e = II[maxf:, 2]
+    hz_f = II[maxf:, 3]
+    hz_e = II[maxf:, 4]
+    newf = II[maxf:, 5]
     for i in range(n):
         for c in range(9):
             V[i, c] = S[i, c]
     nv = n
-    # size of the Minkowski difference, for the flatness thresholds
-    ext = 0.0
-    for dd in range(6):
-        sgn = 1.0 if dd < 3 else -1.0
-        ax_ = dd % 3
-        ax, ay, az = support_world(ra, va, sgn * (ax_ == 0), sgn * (ax_ == 1), sgn * (ax_ == 2))
-        bx, by, bz = support_world(rb, vb, -sgn * (ax_ == 0), -sgn * (ax_ == 1), -sgn * (ax_ == 2))
-        ext = max(ext, abs(ax - bx), abs(ay - by), abs(az - bz))
+    # size of the Minkowski difference (sum of the AABB half diagonals), for the flatness
+    # thresholds
+    ext = ra[SIZE] + rb[SIZE]
     eps = max(_FLAT_REL * ext, floor)
 
     # -- blow the simplex up to a tetrahedron ------------------------------------------------
@@ -1014,17 +1030,15 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
     nf = 4
     for f in range(4):
         alive[f] = True
-    for f in range(4):
-        for e in range(3):
-            u0 = fv[f, e]
-            u1 = fv[f, (e + 1) % 3]
-            for g in range(4):
-                if g == f:
-                    continue
-                for e2 in range(3):
-                    if fv[g, e2] == u1 and fv[g, (e2 + 1) % 3] == u0:
-                        fadj[f, e] = g
-                        fadje[f, e] = e2
+    # neighbours across each edge (edge e runs from vertex e to vertex e+1 of the face)
+    fadj[0, 0], fadj[0, 1], fadj[0, 2] = 1, 3, 2
+    fadj[1, 0], fadj[1, 1], fadj[1, 2] = 2, 3, 0
+    fadj[2, 0], fadj[2, 1], fadj[2, 2] = 0, 3, 1
+    fadj[3, 0], fadj[3, 1], fadj[3, 2] = 1, 2, 0
+    fadje[0, 0], fadje[0, 1], fadje[0, 2] = 2, 2, 0
+    fadje[1, 0], fadje[1, 1], fadje[1, 2] = 2, 0, 0
+    fadje[2, 0], fadje[2, 1], fadje[2, 2] = 2, 1, 0
+    fadje[3, 0], fadje[3, 1], fadje[3, 2] = 1, 1, 1
     for f in range(4):
         _face_plane(V, fv, fn, f, -1)
     nfree = 0
@@ -1047,7 +1061,17 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
             break
         it += 1
         nx, ny, nz, d = fn[best, 0], fn[best, 1], fn[best, 2], fn[best, 3]
-        _add_vertex(ra, va, rb, vb, V, nv, nx, ny, nz)
+        ax, ay, az = _support_world_inl(ra, va, nx, ny, nz)
+        bx, by, bz = _support_world_inl(rb, vb, -nx, -ny, -nz)
+        V[nv, 0] = ax - bx
+        V[nv, 1] = ay - by
+        V[nv, 2] = az - bz
+        V[nv, 3] = ax
+        V[nv, 4] = ay
+        V[nv, 5] = az
+        V[nv, 6] = bx
+        V[nv, 7] = by
+        V[nv, 8] = bz
         wx, wy, wz = V[nv, 0], V[nv, 1], V[nv, 2]
         sv = nx * wx + ny * wy + nz * wz
         if sv - d <= tol:

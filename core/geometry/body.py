@@ -25,13 +25,13 @@ from core.geometry.shapes import Shape
 
 # writeable on purpose: numba compiles one signature per read-only flag combination
 _IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
-_EYE = np.eye(3)
 _f64 = np.float64
 _asc = np.ascontiguousarray
 _empty = np.empty
 _ROW = _k.ROW
 _pack_rigid = _k.pack_rigid
 _pack_full = _k.pack_full
+_pack_vertices = _k.pack_vertices
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
 _POSITION_SHAPES = ((3,), (2,))
@@ -148,33 +148,34 @@ class Body:
                 f"shape must be a core.geometry shape, got {type(shape).__name__}", loc=("shape",)
             ) from None
         q = _IDENTITY_QUAT if quat_xyzw is None else quat_xyzw
-        if linear is None and not has_vertices:
+        if linear is None:
             # hot path: arrays of the compiled signature go straight to the kernel
-            if (
+            if not (
                 type(position) is _ndarray
                 and type(q) is _ndarray
                 and type(margin) is float
                 and position.dtype is _F64
                 and q.dtype is _F64
             ):
-                try:
-                    status = _pack_rigid(row, position, q, margin)
-                except Exception:
-                    # numba refuses them once warm-up froze the kernel; convert and retry
-                    position, q, margin = _canonical(position, q, margin)
-                    status = _pack_rigid(row, position, q, margin)
-            else:
                 position, q, margin = _canonical(position, q, margin)
-                status = _pack_rigid(row, position, q, margin)
+            try:
+                if has_vertices:
+                    status = _pack_vertices(row, verts, position, q, margin)
+                else:
+                    status = _pack_rigid(row, position, q, margin)
+            except Exception:
+                # other array types (read-only, strided, 2-D): numba refuses them once warm-up
+                # froze the kernels; convert and retry
+                position, q, margin = _canonical(position, q, margin)
+                if has_vertices:
+                    status = _pack_vertices(row, verts, position, q, margin)
+                else:
+                    status = _pack_rigid(row, position, q, margin)
             lin = None
         else:
             position, q, margin = _canonical(position, q, margin)
-            if linear is None:
-                lin = None
-                status = _pack_full(row, verts, position, q, _EYE, False, margin)
-            else:
-                lin = _array(linear, "linear", ((3, 3),)).copy()
-                status = _pack_full(row, verts, position, q, lin, True, margin)
+            lin = _array(linear, "linear", ((3, 3),)).copy()
+            status = _pack_full(row, verts, position, q, lin, True, margin)
         if status:
             raise _pack_error(status, position, q, lin, margin)
         self._shape = shape

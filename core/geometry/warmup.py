@@ -60,7 +60,7 @@ def warmup() -> float:
     scene_distance(bodies[1], bodies, max_distance=0.1)
     # From now on a call with other argument types raises TypeError (the callers convert and
     # retry) instead of compiling a new specialisation in the middle of a request.
-    for kernel in (_k.pack_rigid, _k.pack_full, _k.pair, _k.pair_nv, _k.scene):
+    for kernel in (_k.pack_rigid, _k.pack_vertices, _k.pack_full, _k.pair, _k.pair_nv, _k.scene):
         kernel.disable_compile()
     _done = True
     return time.perf_counter() - t0

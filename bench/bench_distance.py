@@ -31,6 +31,7 @@ from core.geometry import (
     Cone,
     ConvexHull,
     Cylinder,
+    Obstacles,
     distance,
     scene_distance,
     warmup,
@@ -130,6 +131,10 @@ def bench_pairs() -> list[tuple]:
                 r = distance(Body(sa, ta, qa), Body(sb, tb, qb))
                 return r.distance if separated else r.penetration_depth
 
+            def ours_1e6(ta, qa, tb, qb, sa=sa, sb=sb, separated=separated):
+                r = distance(Body(sa, ta, qa), Body(sb, tb, qb), tolerance=1e-6)
+                return r.distance if separated else r.penetration_depth
+
             def coal_rt(ta, ra, tb, rb, ca=ca, cb=cb):
                 req, res = coal.DistanceRequest(), coal.DistanceResult()
                 return coal.distance(ca, coal.Transform3s(ra, ta), cb, coal.Transform3s(rb, tb),
@@ -160,14 +165,17 @@ def bench_pairs() -> list[tuple]:
             def coal_pre(t1, t2, ca=ca, cb=cb):
                 return coal.distance(ca, t1, cb, t2, coal.DistanceRequest(), coal.DistanceResult())
 
-            t_ours, t_coal, t_coal_q, t_ours_pre, t_coal_pre = time_per_call(
+            t_ours, t_ours6, t_coal, t_coal_q, t_ours_pre, t_coal_pre = time_per_call(
                 (ours, ta, qa, tb, qb),
+                (ours_1e6, ta, qa, tb, qb),
                 (coal_rt, ta, ra, tb, rb),
                 (coal_q, ta, qa, tb, qb),
                 (ours_pre, *zip(*bodies, strict=True)),
                 (coal_pre, *zip(*tfs, strict=True)),
             )
-            rows.append((name, separated, t_ours, t_coal, t_coal_q, t_ours_pre, t_coal_pre))
+            rows.append(
+                (name, separated, t_ours, t_coal, t_coal_q, t_ours_pre, t_coal_pre, t_ours6)
+            )
     return rows
 
 
@@ -207,6 +215,12 @@ def bench_scene() -> list[tuple]:
             for q in queries:
                 scene_distance(q, obstacles, max_distance=0.5)
 
+        packed = Obstacles(obstacles)
+
+        def nearest_packed(packed=packed):
+            for q in queries:
+                scene_distance(q, packed, max_distance=0.5)
+
         def every(obstacles=obstacles):
             for q in queries:
                 scene_distance(q, obstacles)
@@ -226,6 +240,7 @@ def bench_scene() -> list[tuple]:
             (
                 n,
                 time_best(nearest) / k,
+                time_best(nearest_packed) / k,
                 time_best(every) / k,
                 time_best(coal_loop, 3) / k,
                 evaluated,
@@ -250,38 +265,50 @@ def main() -> None:
     print("### Per pair, from Python, bodies/transforms built from numpy poses every call\n")
     print(
         "| pair | regime | ours [µs] | coal (R, t) [µs] | **ours / coal** | target ≤ 1.0 | "
-        "coal (quaternion) [µs] | ours / coal (q) | ours, prebuilt [µs] | "
-        "coal, prebuilt [µs] |"
+        "ours at tol 1e-6 / coal | coal (quaternion) [µs] | ours / coal (q) | "
+        "ours, prebuilt [µs] | coal, prebuilt [µs] |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, sep, t_o, t_c, t_cq, t_op, t_cp in pair_rows:
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    met = 0
+    for name, sep, t_o, t_c, t_cq, t_op, t_cp, t_o6 in pair_rows:
         ratio = t_o / t_c
+        met += ratio <= 1.0
         print(
             f"| {name} | {'separated' if sep else 'penetrating'} | {t_o * us:.2f} | "
             f"{t_c * us:.2f} | **{ratio:.2f}** | {'met' if ratio <= 1.0 else 'NOT met'} | "
-            f"{t_cq * us:.2f} | {t_o / t_cq:.2f} | {t_op * us:.2f} | {t_cp * us:.2f} |"
+            f"{t_o6 / t_c:.2f} | {t_cq * us:.2f} | {t_o / t_cq:.2f} | {t_op * us:.2f} | "
+            f"{t_cp * us:.2f} |"
         )
     print(
-        "\nOurs runs at tolerance 1e-9 m, coal at its default 1e-6 (both exact on polytopes). "
-        '"prebuilt": the same query with bodies (ours) or transforms (coal) built beforehand.'
+        f"\nTarget ours / coal ≤ 1.0 met in {met} of {len(pair_rows)} rows in this run. Ours runs "
+        "at its default tolerance 1e-9 m, coal at its default 1e-6 (both exact on polytopes; "
+        'on curved bodies coal\'s answer is ~1e-6 off); the column "at tol 1e-6" gives ours '
+        'coal\'s tolerance. "prebuilt": the same query with bodies (ours) or transforms '
+        "(coal) built beforehand, i.e. the algorithm plus one call. Per call, building a "
+        "`Body` from numpy (validation, quaternion, packed row: one compiled call) costs "
+        "~1 µs against ~0.7 µs for a `coal.Transform3s`; the query itself is faster than "
+        "coal's, so the full path lands near parity and run-to-run noise (±5-10 % here) "
+        "decides some rows."
     )
     print("\n### Scene: one box against N boxes in a 100 x 20 x 30 m aisle (in-process)\n")
     print(
-        "| N | nearest, `max_distance=0.5` [ms] | target ≤ 5 ms | exact GJK calls "
-        "(mean) | every obstacle, `max_distance=None` [ms] | coal, Python loop over all [ms] | "
-        "coal loop / ours nearest |"
+        "| N | nearest, `max_distance=0.5` [ms] | target ≤ 5 ms | same, `Obstacles` prepacked "
+        "[ms] | exact GJK calls (mean) | every obstacle, `max_distance=None` [ms] | "
+        "coal, Python loop over all [ms] | coal loop / ours nearest |"
     )
-    print("|---|---|---|---|---|---|---|")
-    for n, t_near, t_all, t_coal, ev in scene_rows:
+    print("|---|---|---|---|---|---|---|---|")
+    for n, t_near, t_packed, t_all, t_coal, ev in scene_rows:
         print(
             f"| {n:,} | {t_near * 1e3:.3f} | {'met' if t_near <= 5e-3 else 'NOT met'} | "
-            f"{ev:.1f} | {t_all * 1e3:.3f} | {t_coal * 1e3:.1f} | {t_coal / t_near:.0f}x |"
+            f"{t_packed * 1e3:.3f} | {ev:.1f} | {t_all * 1e3:.3f} | {t_coal * 1e3:.1f} | "
+            f"{t_coal / t_near:.0f}x |"
         )
-    (n0, a0, b0, *_), (n1, a1, b1, *_) = scene_rows[0], scene_rows[-1]
+    (n0, a0, p0, b0, *_), (n1, a1, p1, b1, *_) = scene_rows[0], scene_rows[-1]
     print(
-        f"\nGrowth {n0:,} → {n1:,} obstacles ({n1 // n0}x): nearest query {a1 / a0:.1f}x "
-        f"(AABB pass plus a handful of GJK calls), every obstacle {b1 / b0:.1f}x (one compiled "
-        "GJK per obstacle plus building the result list)."
+        f"\nGrowth {n0:,} → {n1:,} obstacles ({n1 // n0}x): nearest query {a1 / a0:.0f}x, of "
+        f"which packing the list of bodies is most (prepacked: {p1 / p0:.0f}x: one AABB test "
+        "per obstacle plus a handful of GJK calls); every obstacle "
+        f"{b1 / b0:.0f}x (one compiled GJK per obstacle plus one result object each)."
     )
     print(f"\n(bench_distance.py ran in {time.perf_counter() - t0:.0f} s)")
 

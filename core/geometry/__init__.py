@@ -7,7 +7,7 @@ call :func:`warmup` once at start-up.
 
 from core.geometry.body import Body
 from core.geometry.gjk import DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, DistanceResult, distance
-from core.geometry.scene import SceneResult, scene_distance
+from core.geometry.scene import Obstacles, SceneResult, scene_distance
 from core.geometry.shapes import (
     Box,
     Capsule,
@@ -32,6 +32,7 @@ __all__ = [
     "ConvexHull",
     "Cylinder",
     "DistanceResult",
+    "Obstacles",
     "Polygon",
     "SceneResult",
     "Shape",

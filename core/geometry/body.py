@@ -25,6 +25,7 @@ from core.geometry.shapes import Shape
 
 # writeable on purpose: numba compiles one signature per read-only flag combination
 _IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
+_NO_VERTICES = np.zeros((0, 3))
 _f64 = np.float64
 _asc = np.ascontiguousarray
 _empty = np.empty
@@ -62,6 +63,22 @@ def _canonical(position: ArrayLike, quat: ArrayLike, margin: object) -> tuple:
             f"margin must be a number [m], got {margin!r}", loc=("margin",)
         ) from None
     return p, q, m
+
+
+def _pack_slow(row, verts, position, quat, linear, margin) -> tuple:
+    """Convert the arguments to the kernels' types, then pack (the general path)."""
+    position, quat, margin = _canonical(position, quat, margin)
+    if linear is None:
+        lin = None
+        if verts is None:
+            status = _pack_rigid(row, position, quat, margin)
+        else:
+            status = _pack_vertices(row, verts, position, quat, margin)
+    else:
+        lin = _array(linear, "linear", ((3, 3),)).copy()
+        status = _pack_full(row, _NO_VERTICES if verts is None else verts, position, quat, lin,
+                            True, margin)  # fmt: skip
+    return position, quat, margin, lin, status
 
 
 def _pack_error(code: int, position, quat, linear, margin) -> InvalidInput:
@@ -140,48 +157,42 @@ class Body:
         margin: float = 0.0,
     ) -> None:
         try:
-            row = shape._template.copy()  # type: ignore[union-attr]
-            verts = shape._verts  # type: ignore[union-attr]
-            has_vertices = shape._has_vertices  # type: ignore[union-attr]
+            template, verts = shape._pk  # type: ignore[union-attr]
         except AttributeError:
             raise InvalidInput(
                 f"shape must be a core.geometry shape, got {type(shape).__name__}", loc=("shape",)
             ) from None
+        row = template.copy()
         q = _IDENTITY_QUAT if quat_xyzw is None else quat_xyzw
-        if linear is None:
+        lin = None
+        if (
+            linear is None
+            and type(position) is _ndarray
+            and type(q) is _ndarray
+            and type(margin) is float
+            and position.dtype is _F64
+            and q.dtype is _F64
+        ):
             # hot path: arrays of the compiled signature go straight to the kernel
-            if not (
-                type(position) is _ndarray
-                and type(q) is _ndarray
-                and type(margin) is float
-                and position.dtype is _F64
-                and q.dtype is _F64
-            ):
-                position, q, margin = _canonical(position, q, margin)
             try:
-                if has_vertices:
-                    status = _pack_vertices(row, verts, position, q, margin)
-                else:
+                if verts is None:
                     status = _pack_rigid(row, position, q, margin)
+                else:
+                    status = _pack_vertices(row, verts, position, q, margin)
             except Exception:
-                # other array types (read-only, strided, 2-D): numba refuses them once warm-up
-                # froze the kernels; convert and retry
-                position, q, margin = _canonical(position, q, margin)
-                if has_vertices:
-                    status = _pack_vertices(row, verts, position, q, margin)
-                else:
-                    status = _pack_rigid(row, position, q, margin)
-            lin = None
+                # other array layouts (read-only, strided, 2-D): numba refuses them once
+                # warm-up froze the kernels; convert and retry
+                position, q, margin, lin, status = _pack_slow(
+                    row, verts, position, q, linear, margin
+                )
         else:
-            position, q, margin = _canonical(position, q, margin)
-            lin = _array(linear, "linear", ((3, 3),)).copy()
-            status = _pack_full(row, verts, position, q, lin, True, margin)
+            position, q, margin, lin, status = _pack_slow(row, verts, position, q, linear, margin)
         if status:
             raise _pack_error(status, position, q, lin, margin)
         self._shape = shape
         self._row = row
         # None for shapes without vertices: ``distance`` then calls the kernel with fewer arrays
-        self._verts = verts if has_vertices else None
+        self._verts = verts
         self._linear = lin
         self._margin = margin
 

@@ -139,7 +139,8 @@ class DistanceResult:
     iterations: int
     status: str
 
-    # Results from the kernels fill the instance ``__dict__`` directly (``_result``): the
+    # Results from the kernels fill the instance ``__dict__`` directly (``_from_tuple``,
+    # ``_results``): the
     # scalars at once, the three vectors (views of the kernel's output array) on first access.
     # That keeps the per-query overhead from Python small; to the reader it is a plain frozen
     # dataclass.
@@ -149,8 +150,8 @@ class DistanceResult:
         if i is None:
             raise AttributeError(name)
         out = d.get("_out")
-        if out is not None:  # a row of the scene kernel's output array
-            value = out[i : i + 3]
+        if out is not None:  # row ``_i`` of the scene kernel's output table
+            value = out[d["_i"], i : i + 3]
         else:
             w = d.get("_w")
             if w is None:
@@ -167,7 +168,6 @@ class DistanceResult:
 
 
 _FIELDS = tuple(DistanceResult.__dataclass_fields__)
-_STATUS = {float(i): name for i, name in enumerate(STATUSES)}
 _ARRAY_FIELDS = {"witness_a": 2, "witness_b": 5, "normal": 8}
 _new = object.__new__
 _array = np.array
@@ -177,18 +177,29 @@ _pair_nv = _k.pair_nv
 _NO_VERTICES = np.zeros((0, 3))
 
 
-def _result(out: NDArray[np.float64]) -> DistanceResult:
-    o = out.tolist()
-    r = _new(DistanceResult)
-    r.__dict__.update(
-        _out=out,
-        distance=o[0],
-        colliding=o[13] != 0.0,
-        penetration_depth=o[1],
-        iterations=int(o[11]),
-        status=_STATUS[o[12]],
-    )
-    return r
+def _results(out: NDArray[np.float64], keep: list[int]) -> list[tuple[int, DistanceResult]]:
+    """``(i, DistanceResult)`` for the rows ``keep`` of a scene kernel's output table: scalars
+    read column-wise in one go, the vectors left as views until accessed."""
+    table = out if len(keep) == len(out) else out[keep]
+    dist = table[:, _k.O_DIST].tolist()
+    depth = table[:, _k.O_DEPTH].tolist()
+    iters = table[:, _k.O_ITER].astype(np.int64).tolist()
+    status = table[:, _k.O_STATUS].astype(np.int64).tolist()
+    coll = (table[:, _k.O_COLL] != 0.0).tolist()
+    results = []
+    append = results.append
+    for j, i in enumerate(keep):
+        r = _new(DistanceResult)
+        d = r.__dict__
+        d["_out"] = table
+        d["_i"] = j
+        d["distance"] = dist[j]
+        d["penetration_depth"] = depth[j]
+        d["iterations"] = iters[j]
+        d["status"] = STATUSES[status[j]]
+        d["colliding"] = coll[j]
+        append((i, r))
+    return results
 
 
 def _check_options(tolerance: float, max_iterations: int) -> None:
@@ -261,7 +272,15 @@ def distance(
             max_iterations,
             1 if penetration else 0,
         )
-    return _from_tuple(w)
+    r = _new(DistanceResult)
+    d = r.__dict__
+    d["_w"] = w
+    d["distance"] = w[0]
+    d["penetration_depth"] = w[1]
+    d["iterations"] = w[2]
+    d["status"] = STATUSES[w[3]]
+    d["colliding"] = w[4]
+    return r
 
 
 def _from_tuple(w: tuple) -> DistanceResult:

@@ -36,7 +36,7 @@ from core.geometry.gjk import (
     DEFAULT_TOLERANCE,
     DistanceResult,
     _check_options,
-    _result,
+    _results,
 )
 
 
@@ -92,6 +92,39 @@ def _pack_obstacles(
     return rows, np.ascontiguousarray(np.concatenate(parts))
 
 
+class Obstacles(Sequence[Body]):
+    """An immutable sequence of obstacles packed once, for repeated scene queries.
+
+    ``scene_distance(a, obstacles)`` packs a plain list of bodies on every call (about 0.1 µs
+    per obstacle, ~1 ms for 10,000); an ``Obstacles`` is packed here, once, and queried many
+    times (a moving body against a static warehouse).
+
+    Parameters
+    ----------
+    bodies : iterable of Body
+    """
+
+    __slots__ = ("_bodies", "_rows", "_verts")
+
+    def __init__(self, bodies: Sequence[Body]) -> None:
+        self._bodies = tuple(bodies)
+        if len(self._bodies) > cv.MAX_OBSTACLES:
+            raise InvalidInput(
+                f"obstacles must hold at most {cv.MAX_OBSTACLES} bodies, got {len(self._bodies)}",
+                loc=("obstacles",),
+            )
+        self._rows, self._verts = _pack_obstacles(self._bodies)
+
+    def __len__(self) -> int:
+        return len(self._bodies)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return self._bodies[i]
+
+    def __iter__(self):
+        return iter(self._bodies)
+
+
 def scene_distance(
     a: Body,
     obstacles: Sequence[Body],
@@ -108,7 +141,7 @@ def scene_distance(
     a : Body
         The query body.
     obstacles : sequence of Body
-        Up to ``MAX_OBSTACLES`` bodies.
+        Up to ``MAX_OBSTACLES`` bodies; an :class:`Obstacles` skips the packing step.
     max_distance : float or None, [m]
         None: report every obstacle. Else report only the obstacles at ``distance <=
         max_distance`` (``0``: only colliding ones); ``nearest`` and ``min_distance`` stay
@@ -143,7 +176,10 @@ def scene_distance(
             )
     if n == 0:
         return SceneResult(results=[], nearest=None, min_distance=float("inf"), evaluated=0)
-    rows, verts = _pack_obstacles(obstacles)
+    if isinstance(obstacles, Obstacles):
+        rows, verts = obstacles._rows, obstacles._verts
+    else:
+        rows, verts = _pack_obstacles(obstacles)
     out = np.empty((n, _k.OUT))
     done = np.zeros(n, dtype=np.uint8)
     flags = _k.F_PENETRATION if penetration else 0
@@ -163,7 +199,7 @@ def scene_distance(
         keep = range(n)
     else:
         keep = np.flatnonzero((done != 0) & (out[:, _k.O_DIST] <= md)).tolist()
-    results = [(i, _result(out[i])) for i in keep]
+    results = _results(out, keep)
     return SceneResult(
         results=results,
         nearest=int(nearest) if nearest >= 0 else None,

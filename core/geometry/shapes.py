@@ -116,6 +116,8 @@ class _Packed:
         template[6] = vertices.shape[0]
         object.__setattr__(self, "_template", template)
         object.__setattr__(self, "_has_vertices", vertices.shape[0] > 0)
+        # what ``Body`` reads, in one attribute: the template and the vertices (None if none)
+        object.__setattr__(self, "_pk", (template, vertices if vertices.shape[0] > 0 else None))
 
     def support(self, direction: ArrayLike) -> NDArray[np.float64]:
         """Support point in the local frame: ``argmax_{p in shape} p·direction``.

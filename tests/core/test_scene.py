@@ -13,6 +13,7 @@ from core.geometry import (
     Cone,
     ConvexHull,
     Cylinder,
+    Obstacles,
     Sphere,
     distance,
     scene_distance,
@@ -144,3 +145,21 @@ def test_empty_scene_and_validation() -> None:
     with pytest.raises(InvalidInput) as e:
         scene_distance(a, [a], tolerance=0.0)
     assert e.value.loc == ("tolerance",)
+
+
+def test_prepacked_obstacles_give_the_same_answers() -> None:
+    bodies = warehouse(500, seed=5, mixed=True)
+    packed = Obstacles(bodies)
+    assert len(packed) == 500 and packed[3] is bodies[3] and list(packed) == bodies
+    rng = np.random.default_rng(6)
+    for _ in range(5):
+        a = Body(Cone(0.5, 1.0), rng.uniform([0, 0, 0], [100, 20, 30]), rng.normal(size=4))
+        for md in (None, 1.0):
+            x, y = (
+                scene_distance(a, bodies, max_distance=md),
+                scene_distance(a, packed, max_distance=md),
+            )
+            assert x.nearest == y.nearest and x.min_distance == y.min_distance
+            assert [(i, r.distance) for i, r in x.results] == [
+                (i, r.distance) for i, r in y.results
+            ]

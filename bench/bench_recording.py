@@ -6,8 +6,11 @@ Two uvicorn servers (one worker each) run side by side on loopback, identical ex
 1. **Latency at a load the writer keeps up with**: open-loop ``POST /plan`` at a fixed rate,
    rounds alternating between the two servers (the recording server's backlog is drained
    before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio.
-2. **Sustained rate**: closed-loop load at full speed on each server; the recording server's
-   writer is saturated, so recordings written per second over the window is its sustained rate.
+2. **Sustained rate**: open-loop load at increasing rates on the recording server; the
+   sustained rate is the highest at which the writer keeps up (recordings written per second
+   equal to the rate, the backlog does not grow). Then closed-loop load at full speed on both
+   servers: HTTP throughput on vs off, and what the writer manages while the HTTP side takes
+   all the CPU it can.
 3. **Burst**: 2,000 requests at full speed; every acknowledged recording is then read back
    (footer found), and the time from the last response to an empty backlog is reported.
 
@@ -40,7 +43,9 @@ BODY = {  # a typical crane move: 2 axes, 101 samples (the default)
 RATE = 50.0  # [req/s] open-loop rate of part 1
 ROUNDS = 3
 ROUND_SECONDS = 4.0
-SUSTAIN_SECONDS = 8.0
+STEPS = (60.0, 90.0, 120.0, 150.0)  # [req/s] offered rates of part 2
+STEP_SECONDS = 6.0
+SUSTAIN_SECONDS = 6.0
 CONCURRENCY = 16
 BURST = 2000
 TARGET_RATIO = 1.10
@@ -79,21 +84,25 @@ def start_server(recording: bool, recordings_dir: Path) -> tuple[subprocess.Pope
     raise RuntimeError("server did not start")
 
 
+_POLL = httpx.Client(timeout=10)
+
+
 def metric(base: str, name: str) -> float:
     total = 0.0
-    for line in httpx.get(f"{base}/metrics", timeout=10).text.splitlines():
+    for line in _POLL.get(f"{base}/metrics").text.splitlines():
         if line.startswith(name + "{") or line.startswith(name + " "):
             total += float(line.rsplit(" ", 1)[1])
     return total
 
 
 def wait_drained(base: str, timeout: float = 120.0) -> float:
-    """Seconds until the recording backlog is empty."""
+    """Seconds until the recording backlog is empty (polled 5 times a second, so that the
+    polling itself costs the writer next to nothing)."""
     started = time.perf_counter()
     while time.perf_counter() - started < timeout:
         if metric(base, "asrs_recording_backlog") == 0:
             return time.perf_counter() - started
-        time.sleep(0.02)
+        time.sleep(0.2)
     raise RuntimeError("backlog did not drain")
 
 
@@ -165,7 +174,20 @@ def main() -> None:
         p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
         p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
 
-        # 2. sustained: writer saturated for the whole window
+        # 2. sustained: offered rates; the writer keeps up when written/s ~ rate
+        steps = []
+        for rate in STEPS:
+            wait_drained(on_base)
+            w0 = metric(on_base, "asrs_recordings_written_total")
+            t0 = time.perf_counter()
+            asyncio.run(open_loop(on_base, rate, STEP_SECONDS))
+            elapsed = time.perf_counter() - t0
+            written = metric(on_base, "asrs_recordings_written_total") - w0
+            backlog = metric(on_base, "asrs_recording_backlog")
+            steps.append((rate, written / elapsed, backlog, int(rate * STEP_SECONDS)))
+        kept_up = [r for r, _, backlog, n in steps if backlog <= 0.05 * n]
+        sustained = max(kept_up) if kept_up else 0.0
+        wait_drained(on_base)
         w0 = metric(on_base, "asrs_recordings_written_total")
         states_on, _, el_on = asyncio.run(
             closed_loop(on_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
@@ -175,6 +197,7 @@ def main() -> None:
         written_rate = (w1 - w0) / el_on
         http_on = len(states_on) / el_on
         drain_sustain = wait_drained(on_base)
+        drain_rate = backlog_end / drain_sustain if drain_sustain > 0 else float("nan")
         states_off, _, el_off = asyncio.run(
             closed_loop(off_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
         )
@@ -223,17 +246,26 @@ def main() -> None:
         f"| {p90_on / p90_off:.2f} | |"
     )
     print(
-        f"| HTTP throughput, {CONCURRENCY} concurrent, {SUSTAIN_SECONDS:.0f} s "
+        f"| HTTP throughput at full speed, {CONCURRENCY} concurrent, {SUSTAIN_SECONDS:.0f} s "
         f"| {http_on:.0f} req/s | {http_off:.0f} req/s | {http_on / http_off:.2f} | |"
     )
     print(
-        f"| recordings written per second, writer saturated over that window "
-        f"| **{written_rate:.0f} /s** | | | ≥ {TARGET_RATE:.0f} /s |"
+        f"| sustained recordings per second (highest offered rate the writer kept up with, "
+        f"of {', '.join(f'{r:.0f}' for r in STEPS)} req/s) | **{sustained:.0f} /s** | | "
+        f"| ≥ {TARGET_RATE:.0f} /s |"
     )
     print()
+    print("Offered rate steps (recording server, open loop, each after an empty backlog):\n")
+    print("| offered [req/s] | recordings written [/s] | backlog at the end of the step |")
+    print("|---|---|---|")
+    for rate, written, backlog, n in steps:
+        print(f"| {rate:.0f} | {written:.0f} | {backlog:.0f} of {n} |")
+    print()
     print(
-        f"The saturated window left a backlog of {backlog_end:.0f} entries (spooled, durable), "
-        f"drained in {drain_sustain:.1f} s afterwards.\n"
+        f"At full HTTP speed the writer wrote {written_rate:.0f} recordings/s while the server "
+        f"answered {http_on:.0f} req/s (they share 2 cores with the load generator); the "
+        f"{backlog_end:.0f} entries left (spooled, durable) drained in {drain_sustain:.1f} s "
+        f"({drain_rate:.0f} /s with the HTTP side idle).\n"
     )
     print(
         f"Burst of {BURST} requests at full speed (32 concurrent): answered in {el_burst:.1f} s "

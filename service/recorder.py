@@ -58,6 +58,8 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import pydantic_core
+
 from service.metrics import Metrics
 from service.settings import Settings
 
@@ -84,6 +86,8 @@ _MAINTENANCE_PERIOD = 1.0
 _WINDOW = 64
 #: Recordings the writer renders side by side (their flushes and encoding overlap).
 _BATCH = 8
+#: Scheduling niceness of the writer process (0 = as the server, 19 = only idle time).
+_WRITER_NICE = 10
 
 _STOP = object()
 #: The directory holding the ``service`` package, for the writer process's import path.
@@ -421,7 +425,7 @@ class Recorder:
         created_ns = time.time_ns()
         try:
             line = self._encode(endpoint, request_id, created_ns, request, response)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, pydantic_core.PydanticSerializationError) as exc:
             log.error("recording %s: request/response not JSON-encodable: %s", request_id, exc)
             self.metrics.recordings_failed.labels(label, "spool").inc()
             return "failed"
@@ -464,7 +468,10 @@ class Recorder:
             "request": request,
             "response": response,
         }
-        return (json.dumps(entry, separators=(",", ":"), ensure_ascii=False) + "\n").encode()
+        # pydantic-core's serializer: ~5x faster than json.dumps on float-heavy bodies, and this
+        # runs on the request path. NaN/inf (never in a response) would be written as JSON5-style
+        # constants, which json.loads reads back.
+        return pydantic_core.to_json(entry, inf_nan_mode="constants") + b"\n"
 
     def _append(self, line: bytes) -> tuple[_Segment, int, int]:
         with self._lock:
@@ -1201,6 +1208,10 @@ def _writer_process(argv: list[str]) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s recording-writer: %(message)s")
     fd, root = int(argv[1]), argv[2]
     rerun_url = argv[3] if len(argv) > 3 else None
+    # Background work: when the writer and the request threads want the same core, the
+    # requests win; the writer takes the idle time, and a backlog waits durably in the spool.
+    with contextlib.suppress(OSError):
+        os.nice(_WRITER_NICE)
     writer_main(Connection(fd), root, rerun_url, threading.Event())
 
 

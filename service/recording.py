@@ -156,8 +156,7 @@ def finish(pending: Pending) -> tuple[bytes, str | None]:
     """Flush and close a recording: its complete ``.rrd`` bytes (footer included)."""
     rec = pending.rec
     try:
-        rec.flush()
-        rec.disconnect()  # writes the footer
+        rec.disconnect()  # flushes, and writes the footer
         data = pending.stream.read(flush=True) or b""
     finally:
         rec.disconnect()

@@ -71,11 +71,28 @@ warehouse scale and far above round-off for coordinates up to 1e5 m (which is ~1
 Statuses
 --------
 
-``"converged"``: the estimate meets the tolerance (or is exact). ``"max_iterations"``: a stage
-hit ``max_iterations``; the result is the best estimate so far (an upper bound of the
-distance, a lower bound of the depth). ``"degenerate"``: round-off stopped progress (GJK's
-estimate stopped decreasing with the gap above the noise floor, or EPA's polytope lost its
-topology); the result is again the best estimate. Non-convergence is never an exception.
+``"converged"``: the estimate meets the tolerance, is exact (polytope cores), or is as exact as
+double precision allows (GJK's support point repeats or its estimate stops decreasing: in exact
+arithmetic both mean optimality; what remains is round-off in the direction of ``v``, e.g. the
+normal of a 1e-9 m gap between metre-sized faces is known to ~1e-7). ``"max_iterations"``: a
+stage hit ``max_iterations``; the result is the best estimate so far (``distance`` an upper
+bound, ``penetration_depth`` a lower bound). ``"degenerate"``: round-off stopped progress with
+the gap still above the noise floor, or EPA's polytope lost its topology; the result is again
+the best estimate. Non-convergence is never an exception.
+
+Iterations and known limits
+---------------------------
+
+``iterations`` counts GJK plus EPA iterations; ``max_iterations`` caps each stage separately,
+so a result never takes more than ``2 * max_iterations`` (0 for a closed form). GJK converges
+in a few iterations on polytope and point/segment cores and in tens on curved cores at 1e-9.
+EPA converges in a handful of iterations on polytopes and in tens on curved cores, except when
+the directions of least penetration form a continuum (coaxial concentric curved bodies: a
+sphere centred in a cylinder, two coincident cylinders): its lower bound then closes like
+``(2 pi / N)² / 8`` after ``N`` iterations, so it stops at the cap with ``"max_iterations"``
+and a depth within ~1e-3 (relative) below the truth. The direction of a converged result on a
+curved surface is known to ~``sqrt(tolerance / radius)`` (3e-5 rad at the default for metre
+radii), the distance itself to the tolerance.
 """
 
 from __future__ import annotations

@@ -52,6 +52,15 @@ def _array(value: ArrayLike, name: str, shapes: tuple[tuple[int, ...], ...]) -> 
     return x
 
 
+#: True once ``core.geometry.warmup`` has compiled the kernels and frozen their signatures.
+_frozen = False
+
+
+def _freeze() -> None:
+    global _frozen
+    _frozen = True
+
+
 def _canonical(position: ArrayLike, quat: ArrayLike, margin: object) -> tuple:
     """Convert the pose arguments to the kernels' types (C-contiguous float64, float)."""
     p = _array(position, "position", _POSITION_SHAPES)
@@ -165,7 +174,19 @@ class Body:
         row = template.copy()
         q = _IDENTITY_QUAT if quat_xyzw is None else quat_xyzw
         lin = None
-        if (
+        if linear is None and _frozen:
+            # after warm-up the kernels compile nothing new: any other argument type (list,
+            # int or float32 array, read-only or strided array) raises TypeError at once
+            try:
+                if verts is None:
+                    status = _pack_rigid(row, position, q, margin)
+                else:
+                    status = _pack_vertices(row, verts, position, q, margin)
+            except TypeError:
+                position, q, margin, lin, status = _pack_slow(
+                    row, verts, position, q, linear, margin
+                )
+        elif (
             linear is None
             and type(position) is _ndarray
             and type(q) is _ndarray

@@ -182,7 +182,7 @@ class Body:
                     status = _pack_rigid(row, position, q, margin)
                 else:
                     status = _pack_vertices(row, verts, position, q, margin)
-            except TypeError:
+            except (TypeError, ValueError):  # ValueError: an object numba cannot type
                 position, q, margin, lin, status = _pack_slow(
                     row, verts, position, q, linear, margin
                 )

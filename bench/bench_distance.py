@@ -286,9 +286,8 @@ def main() -> None:
         'coal\'s tolerance. "prebuilt": the same query with bodies (ours) or transforms '
         "(coal) built beforehand, i.e. the algorithm plus one call. Per call, building a "
         "`Body` from numpy (validation, quaternion, packed row: one compiled call) costs "
-        "~1 µs against ~0.7 µs for a `coal.Transform3s`; the query itself is faster than "
-        "coal's, so the full path lands near parity and run-to-run noise (±5-10 % here) "
-        "decides some rows."
+        "~0.85 µs against ~0.7 µs for a `coal.Transform3s`; the query itself is faster than "
+        "coal's, which is where the margin comes from. Run-to-run noise is ±5-10 % here."
     )
     print("\n### Scene: one box against N boxes in a 100 x 20 x 30 m aisle (in-process)\n")
     print(

@@ -1,5 +1,7 @@
 # Production image of asrs-motion. Install steps mirror the Makefile's (pip install of the
-# package from pyproject.toml); the service runs as a non-root user on 0.0.0.0:8000.
+# package from pyproject.toml, non-editable here); the service runs as a non-root user on
+# 0.0.0.0:8000. The GJK kernels are compiled once at build time into NUMBA_CACHE_DIR, so a
+# container is ready in about a second instead of compiling for ~30 s at its first start.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -15,6 +17,7 @@ COPY schemas ./schemas
 COPY service ./service
 RUN python -m pip install --upgrade pip && python -m pip install . \
     && rerun analytics disable \
+    && python -c "from core.geometry import warmup; warmup()" \
     && useradd --create-home --uid 10001 asrs \
     && mkdir -p /data/recordings /tmp/numba-cache \
     && chown -R asrs:asrs /data /tmp/numba-cache

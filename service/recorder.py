@@ -88,6 +88,11 @@ _WINDOW = 64
 _BATCH = 8
 #: Scheduling niceness of the writer process (0 = as the server, 19 = only idle time).
 _WRITER_NICE = 10
+#: Recordings waiting for the live view (beyond: not streamed), and the helper's restart delay.
+_LIVE_QUEUE = 32
+_LIVE_RESTART = 10.0
+#: [s] at shutdown, how long the live-view helper may take to flush to its viewer.
+_LIVE_CLOSE = 3.0
 
 _STOP = object()
 #: The directory holding the ``service`` package, for the writer process's import path.
@@ -981,7 +986,7 @@ class _Writer:
         from service import recording  # Rerun is imported by the writer only
 
         self.recording = recording
-        live = recording.LiveViewer(self.rerun_url) if self.rerun_url else None
+        live = LiveLink(self.rerun_url) if self.rerun_url else None
         self.emit("ready")
         try:
             while not self.abort.is_set():
@@ -1141,6 +1146,91 @@ class _Writer:
             log.debug("probe failed: %s", exc)
         else:
             self.clear_fault()
+
+
+class LiveLink:
+    """The writer's pipe to the live-view helper process (see ``recording.LiveViewer``).
+
+    ``send`` never blocks: recordings wait in a small queue for a sender thread and are
+    dropped (for the live view only; the files are unaffected) when the helper lags. A helper
+    that dies is restarted, at most every ``_LIVE_RESTART`` seconds.
+    """
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self.queue: queue.Queue[bytes | None] = queue.Queue(maxsize=_LIVE_QUEUE)
+        self.proc: subprocess.Popen | None = None
+        self.started = 0.0
+        self.dropped = 0
+        self.deadline: float | None = None
+        self.thread = threading.Thread(target=self._run, name="live-view-sender", daemon=True)
+        self.thread.start()
+
+    def send(self, rrd: bytes) -> None:
+        try:
+            self.queue.put_nowait(rrd)
+        except queue.Full:
+            self.dropped += 1
+            if self.dropped in (1, 10, 100) or self.dropped % 1000 == 0:
+                log.warning("live view is lagging: %d recordings not streamed", self.dropped)
+
+    def _helper(self) -> subprocess.Popen | None:
+        if self.proc is not None and self.proc.poll() is None:
+            return self.proc
+        if time.monotonic() - self.started < _LIVE_RESTART:
+            return None
+        self.started = time.monotonic()
+        path = os.environ.get("PYTHONPATH")
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "service.recording", "--live", self.url],
+                stdin=subprocess.PIPE,
+                env=env,
+            )
+        except OSError:
+            log.exception("cannot start the live-view helper")
+            self.proc = None
+        return self.proc
+
+    def _run(self) -> None:
+        while True:
+            rrd = self.queue.get()
+            if rrd is None:
+                break
+            if self.deadline is not None and time.monotonic() > self.deadline:
+                continue  # shutting down, out of time: the viewer will not get the rest
+            proc = self._helper()
+            if proc is None:
+                continue
+            try:
+                proc.stdin.write(len(rrd).to_bytes(8, "little") + rrd)
+                proc.stdin.flush()
+            except (OSError, ValueError):
+                log.warning("live-view helper exited; restarting it")
+        if self.proc is not None:
+            with contextlib.suppress(OSError, ValueError):
+                self.proc.stdin.close()  # the helper flushes what it has and exits
+            try:
+                self.proc.wait(_LIVE_CLOSE)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+
+    def close(self) -> None:
+        """Deliver what is queued for at most ``_LIVE_CLOSE`` seconds, then stop the helper."""
+        self.deadline = time.monotonic() + _LIVE_CLOSE
+        while True:
+            try:
+                self.queue.put(None, timeout=1.0)
+                break
+            except queue.Full:
+                with contextlib.suppress(queue.Empty):
+                    self.queue.get_nowait()
+        self.thread.join(_LIVE_CLOSE + 1.0)
+        if self.thread.is_alive() and self.proc is not None:
+            self.proc.kill()  # stuck writing to a helper that waits for its viewer
+            self.thread.join(5.0)
 
 
 def _append_index(

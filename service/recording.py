@@ -41,6 +41,7 @@ import json
 import logging
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
@@ -188,40 +189,67 @@ def cleanup() -> None:
 
 
 class LiveViewer:
-    """Also stream each finished recording to a running Rerun viewer (``ASRS_RERUN_URL``).
+    """Stream finished recordings to a running Rerun viewer (``ASRS_RERUN_URL``).
 
-    One long-lived stream connected over gRPC forwards each file's bytes, so a live view adds
-    no stream, connection or thread per request. Failures are logged, never raised.
+    Runs in its own helper process (``python -m service.recording --live URL``, fed by the
+    writer through a pipe; see ``service.recorder.LiveLink``): a gRPC sink that cannot reach
+    its viewer makes every flush in its process wait and then raise, and the writer must not
+    wait for a viewer. One long-lived stream forwards each file's bytes (each recording keeps
+    its own id in the viewer). When a flush fails, the stream is dropped (and what it buffered
+    with it) and a new one is connected.
     """
+
+    #: [s] how long a flush may wait for the viewer before the buffered data is dropped.
+    FLUSH_TIMEOUT = 2.0
 
     def __init__(self, url: str) -> None:
         self.url = url
         self._rec: rr.RecordingStream | None = None
-        try:
-            self._rec = rr.RecordingStream(
-                APP_ID, recording_id="live-forwarder", send_properties=False
-            )
-            self._rec.set_log_time_enabled(False)
-            self._rec.set_log_tick_enabled(False)
-            self._rec.connect_grpc(url)
-        except Exception:
-            log.exception("cannot connect to the Rerun viewer at %s; live view off", url)
-            self._rec = None
 
-    def send(self, rrd: bytes) -> None:
+    def _stream(self) -> rr.RecordingStream:
         if self._rec is None:
-            return
+            rec = rr.RecordingStream(APP_ID, recording_id="live-forwarder", send_properties=False)
+            rec.set_log_time_enabled(False)
+            rec.set_log_tick_enabled(False)
+            rec.connect_grpc(self.url)
+            self._rec = rec
+        return self._rec
+
+    def send(self, rrd: bytes) -> bool:
+        """Forward one recording; False (logged) when the viewer cannot take it."""
         try:
-            self._rec.log_file_from_contents("recording.rrd", rrd)
-        except Exception:
-            log.exception("forwarding a recording to %s failed", self.url)
+            rec = self._stream()
+            rec.log_file_from_contents("recording.rrd", rrd)
+            rec.flush(timeout_sec=self.FLUSH_TIMEOUT)
+        except Exception as exc:
+            log.warning("live view at %s: %s; dropping and reconnecting", self.url, exc)
+            self.close()
+            return False
+        return True
 
     def close(self) -> None:
-        if self._rec is not None:
+        rec, self._rec = self._rec, None
+        if rec is not None:
             with contextlib.suppress(Exception):
-                self._rec.flush(timeout_sec=5.0)
-                self._rec.disconnect()
-            self._rec = None
+                rec.disconnect()
+            with contextlib.suppress(Exception):
+                cleanup()
+
+
+def _live_main(url: str) -> None:
+    """``python -m service.recording --live URL``: forward length-prefixed .rrd frames read
+    from stdin to the viewer at ``url``, until stdin closes."""
+    viewer = LiveViewer(url)
+    source = sys.stdin.buffer
+    try:
+        while True:
+            head = source.read(8)
+            if len(head) < 8:
+                return
+            data = source.read(int.from_bytes(head, "little"))
+            viewer.send(data)
+    finally:
+        viewer.close()
 
 
 # ============================================================================ documents
@@ -1110,6 +1138,8 @@ LOGGERS: dict[str, Callable[[rr.RecordingStream, dict[str, Any], dict[str, Any]]
 }
 
 
+#: The blueprint and selection panels start collapsed: the views get the room.
+_PANELS = (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))
 #: Time-series plots show the whole motion, not a window around the time cursor.
 _WHOLE_TIME = rrb.archetypes.TimeAxis(
     view_range=rrb.TimeRange(
@@ -1141,6 +1171,7 @@ def _blueprint_cycle_time(jobs: bool) -> rrb.Blueprint:
                     eye_controls=rrb.EyeControls3D(
                         position=[0.0, -0.9, 0.03], look_target=[0.0, 0.0, 0.0], eye_up=[0, 0, 1]
                     ),
+                    line_grid=rrb.LineGrid3D(visible=False),  # edge-on, it would cut the face
                 ),
                 rrb.TimeSeriesView(
                     origin="/crane", name="Crane position [m] over t", axis_x=_WHOLE_TIME
@@ -1150,6 +1181,7 @@ def _blueprint_cycle_time(jobs: bool) -> rrb.Blueprint:
             rrb.Vertical(*right),
             column_shares=[3, 2],
         ),
+        *_PANELS,
         rrb.TimePanel(timeline="t"),
     )
 
@@ -1172,7 +1204,7 @@ def _blueprint_plan(family: bool, space: bool) -> rrb.Blueprint:
                 contents="/space/**",
                 name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
                 eye_controls=rrb.EyeControls3D(
-                    position=[0.4, -0.75, 0.5], look_target=[0, 0, 0], eye_up=[0, 0, 1]
+                    position=[0.3, -0.55, 0.38], look_target=[0, 0, 0], eye_up=[0, 0, 1]
                 ),
                 line_grid=rrb.LineGrid3D(visible=False),
             )
@@ -1190,6 +1222,7 @@ def _blueprint_plan(family: bool, space: bool) -> rrb.Blueprint:
             rrb.Vertical(*right),
             column_shares=[3, 2],
         ),
+        *_PANELS,
         rrb.TimePanel(timeline="t"),
     )
 
@@ -1201,6 +1234,7 @@ def _blueprint_distance() -> rrb.Blueprint:
             _documents(),
             column_shares=[3, 1],
         ),
+        *_PANELS,
         rrb.TimePanel(state="collapsed"),
     )
 
@@ -1254,3 +1288,8 @@ def blueprint_bytes(key: str) -> bytes:
                 os.unlink(tmp)
         _BLUEPRINT_CACHE[key] = data
     return data
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--live"]:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s live-view: %(message)s")
+    _live_main(sys.argv[2])

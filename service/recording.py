@@ -22,6 +22,9 @@ What each recording holds (entity paths need no request id: one recording per re
 - ``/distance``: ``/distance/a``, ``/distance/b`` (or ``/distance/obstacles/*`` and
   ``/distance/nearest``) as 3D shapes, ``/distance/witnesses`` and ``/distance/segment`` between
   them (labelled with the distance), ``/distance/penetration`` when they overlap.
+- ``/simulate``: ``/sim/body`` moving along the path on ``t`` (a translation per sample),
+  ``/sim/fixed`` and ``/sim/pushable_{start,end}`` obstacles, ``/sim/path`` with the start and
+  the goal, ``/sim/contacts`` (points and normals) and ``/sim/events``.
 
 Conventions are converted here and only here (see ``core.conventions``): Rerun's capsule is
 anchored at one end (we shift by ``-half_length`` along the local z), its quaternions are xyzw as
@@ -1125,8 +1128,105 @@ def log_distance(rec: rr.RecordingStream, request: dict[str, Any], response: dic
     _summary(rec, f"Distance: {a['shape']['kind']} vs a scene of {len(obstacles)}", rows, extra)
 
 
+def _maybe(x: float | None) -> str:
+    return "none" if x is None else _g(float(x))
+
+
 def _vec(v: Sequence[float]) -> str:
     return "(" + ", ".join(_g(float(x)) for x in v) + ")"
+
+
+# ============================================================================ /simulate
+
+
+def log_simulate(rec: rr.RecordingStream, request: dict[str, Any], response: dict[str, Any]):
+    """The body moving along its path on ``t``, the obstacles, the goal and the contacts."""
+    body = request["body"]
+    obstacles = request.get("obstacles") or []
+    path = response["path"]
+    t = np.asarray(path["time"], dtype=np.float64)
+    p = np.asarray(path["position"], dtype=np.float64).reshape(-1, 3)
+    goal = [float(v) for v in request["goal"]] + [0.0] * (3 - len(request["goal"]))
+    scale = _scale([body, *obstacles]) if obstacles else _scale([body])
+
+    # The moving body: its shape in its own frame, placed by a translation per sample.
+    local = {**body, "position": [0.0, 0.0, 0.0]}
+    _log_bodies(rec, "sim/body", [local], ["body"], _A_COLOR)
+    rec.send_columns(
+        "sim/body",
+        indexes=[rr.TimeColumn("t", duration=t)],
+        columns=rr.Transform3D.columns(translation=p),
+    )
+    fixed = [i for i, o in enumerate(obstacles) if not o.get("pushable")]
+    pushable = [i for i, o in enumerate(obstacles) if o.get("pushable")]
+    if fixed:
+        _log_bodies(
+            rec, "sim/fixed", [obstacles[i] for i in fixed], [f"#{i}" for i in fixed],
+            _OBSTACLE_COLOR,
+        )  # fmt: skip
+    if pushable:
+        # Where the pushed obstacles started and where they ended (the response has no
+        # intermediate positions).
+        _log_bodies(
+            rec, "sim/pushable_start", [obstacles[i] for i in pushable],
+            [f"#{i} start" for i in pushable], (120, 170, 120),
+        )  # fmt: skip
+        ends = response.get("obstacle_positions") or []
+        moved = [{**obstacles[i], "position": list(ends[i])} for i in pushable if i < len(ends)]
+        _log_bodies(
+            rec, "sim/pushable_end", moved, [f"#{i} end" for i in pushable], _B_COLOR
+        )  # fmt: skip
+    rec.log(
+        "sim/path",
+        rr.LineStrips3D([p], colors=[(230, 200, 0)], radii=[scale * 0.003]),
+        rr.Points3D([p[0], goal], labels=["start", "goal"], colors=[(230, 230, 230)]),
+        static=True,
+    )
+    contacts = response.get("contacts") or []
+    if contacts:
+        points = [c["point"] for c in contacts]
+        rec.log(
+            "sim/contacts",
+            rr.Points3D(
+                points,
+                labels=[f"contact #{c['obstacle']} at {_g(c['time'], 4)} s" for c in contacts],
+                show_labels=len(contacts) <= MAX_LABELS,
+                colors=[(220, 30, 30)],
+                radii=[scale * 0.008],
+            ),
+            rr.Arrows3D(
+                origins=points,
+                vectors=[list(scale * 0.1 * np.asarray(c["normal"], float)) for c in contacts],
+                colors=[(200, 0, 200)],
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            "sim/events",
+            indexes=[rr.TimeColumn("t", duration=np.asarray([c["time"] for c in contacts]))],
+            columns=rr.TextLog.columns(
+                text=[f"contact with obstacle #{c['obstacle']}" for c in contacts],
+                level=["INFO"] * len(contacts),
+            ),
+        )
+    rows = [
+        ("reached", str(response["reached"])),
+        ("reason", response["reason"]),
+        ("blocking obstacle", str(response.get("blocking_obstacle"))),
+        ("detour side", str(response.get("detour_side"))),
+        ("duration [s]", _g(response["duration"])),
+        ("distance travelled [m]", _g(response["distance_travelled"])),
+        ("min clearance [m]", _maybe(response.get("min_clearance"))),
+        ("contacts", str(len(contacts))),
+        ("samples, time step [s]", f"{len(t)}, {_g(response['time_step'])}"),
+    ]
+    _summary(
+        rec,
+        f"Guarded motion ({request.get('on_contact', 'slide')})",
+        rows,
+        "Play the `t` timeline to see the body (blue) move; fixed obstacles are grey, pushable "
+        "ones green where they started and orange where they ended.",
+    )
 
 
 # ============================================================================ blueprints
@@ -1135,6 +1235,7 @@ LOGGERS: dict[str, Callable[[rr.RecordingStream, dict[str, Any], dict[str, Any]]
     "cycle-time": log_cycle_time,
     "plan": log_plan,
     "distance": log_distance,
+    "simulate": log_simulate,
 }
 
 
@@ -1239,6 +1340,18 @@ def _blueprint_distance() -> rrb.Blueprint:
     )
 
 
+def _blueprint_simulate() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/sim", name="Body, obstacles, path, contacts"),
+            rrb.Vertical(_documents(), rrb.TextLogView(origin="/sim/events", name="Contacts")),
+            column_shares=[3, 1],
+        ),
+        *_PANELS,
+        rrb.TimePanel(timeline="t"),
+    )
+
+
 def _blueprint_other() -> rrb.Blueprint:
     return rrb.Blueprint(_documents(rrb.TextDocumentView(origin="/error", name="Error")))
 
@@ -1251,6 +1364,7 @@ _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "plan+space": lambda: _blueprint_plan(family=False, space=True),
     "plan+family+space": lambda: _blueprint_plan(family=True, space=True),
     "distance": _blueprint_distance,
+    "simulate": _blueprint_simulate,
     "other": _blueprint_other,
 }
 _BLUEPRINT_CACHE: dict[str, bytes] = {}
@@ -1268,8 +1382,8 @@ def blueprint_key(endpoint: str, request: dict[str, Any], response: dict[str, An
         if 2 <= m <= 3:
             key += "+space"
         return key
-    if endpoint == "distance":
-        return "distance"
+    if endpoint in ("distance", "simulate"):
+        return endpoint
     return "other"
 
 

@@ -278,3 +278,37 @@ def test_distance_scene_recording(client):
     segments = rec.value("/distance/all_segments", "LineStrips3D:strips")
     assert len(segments) == len(out["results"]) - 1
     assert f"| {nearest} |" in rec.text("/summary")
+
+
+# ---------------------------------------------------------------------------- /simulate
+
+
+def test_simulate_recording_animates_the_path(client):
+    wall = {"shape": {"kind": "box", "half_extents": [0.1, 5.0, 1.0]}, "position": [3, 0, 0]}
+    cube = {
+        "shape": {"kind": "box", "half_extents": [0.25, 0.25, 0.25]},
+        "position": [1.5, -3],
+        "pushable": True,
+    }
+    body = {
+        "body": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0]},
+        "goal": [6, 3],
+        "speed": 1.0,
+        "time_step": 0.05,
+        "obstacles": [wall, cube],
+        "plane": "xy",
+    }
+    out, rec = record(client, "simulate", body)
+    # the body's shape sits at its own origin; a translation per sample moves it along the path
+    assert close32(rec.value("/sim/body/spheres", "Ellipsoids3D:centers"), [[0, 0, 0]])
+    t, translations = rec.series("/sim/body", "Transform3D:translation")
+    assert np.allclose(t, out["path"]["time"], rtol=0, atol=1e-9)
+    assert close32([v[0] for v in translations], out["path"]["position"])
+    strip = rec.value("/sim/path", "LineStrips3D:strips")[0]
+    assert close32(strip, out["path"]["position"])
+    assert close32(rec.value("/sim/fixed/boxes", "Boxes3D:centers"), [[3, 0, 0]])
+    ends = rec.value("/sim/pushable_end/boxes", "Boxes3D:centers")
+    assert close32(ends, [out["obstacle_positions"][1]])
+    contacts = rec.value("/sim/contacts", "Points3D:positions")
+    assert close32(contacts, [c["point"] for c in out["contacts"]])
+    assert out["reason"] in rec.text("/summary")

@@ -65,15 +65,34 @@ def _info(entry_dict: dict) -> RecordingInfo:
     return RecordingInfo(**entry_dict, url=f"/recordings/{entry_dict['id']}")
 
 
-def _ns(value: datetime | None) -> int | None:
+#: ISO 8601 date or date-time, optional fraction and offset (``Z`` or ``±hh:mm``).
+TIME_PATTERN = r"^\d{4}-\d{2}-\d{2}([T ]\d{2}:\d{2}(:\d{2}(\.\d{1,9})?)?)?(Z|[+-]\d{2}(:?\d{2})?)?$"
+
+
+class _BadTime(ValueError):
+    def __init__(self, field: str, value: str, why: str) -> None:
+        super().__init__(f"{field} = {value!r} is not an ISO 8601 date-time: {why}")
+        self.field = field
+
+
+def _ns(field: str, value: str | None) -> int | None:
+    """[ns since the epoch] of an ISO 8601 text; naive times are UTC, like the day folders."""
     if value is None:
         return None
-    if value.tzinfo is None:  # naive times are UTC, like the directory names
-        value = value.replace(tzinfo=UTC)
-    return int(value.timestamp() * 1e9)
+    try:
+        parsed = datetime.fromisoformat(value)
+    except ValueError as exc:
+        raise _BadTime(field, value, str(exc)) from None
+    if parsed.tzinfo is None:
+        parsed = parsed.replace(tzinfo=UTC)
+    return int(parsed.timestamp() * 1e9)
 
 
-@router.get("/recordings", response_model=RecordingList)
+@router.get(
+    "/recordings",
+    response_model=RecordingList,
+    responses={422: {"description": "a filter is malformed (names the field and the value)"}},
+)
 def list_recordings(
     recorder: RecorderDep,
     endpoint: Annotated[
@@ -82,26 +101,35 @@ def list_recordings(
     ] = None,
     status: Annotated[RecordingStatus | None, Query(description="only this status")] = None,
     since: Annotated[
-        datetime | None, Query(description="created at or after (ISO 8601; naive = UTC)")
+        str | None,
+        Query(
+            pattern=TIME_PATTERN,
+            description="created at or after, ISO 8601 (2026-03-01T08:00:00Z; no offset: UTC)",
+        ),
     ] = None,
     until: Annotated[
-        datetime | None, Query(description="created before (ISO 8601; naive = UTC)")
+        str | None,
+        Query(pattern=TIME_PATTERN, description="created before, ISO 8601 (no offset = UTC)"),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=MAX_PAGE, description="page size")] = 100,
     cursor: Annotated[
         str | None, Query(pattern=CURSOR_PATTERN, description="'next_cursor' of the last page")
     ] = None,
-) -> RecordingList:
+) -> RecordingList | JSONResponse:
     """Recordings newest first, filtered by endpoint, status and creation time, paginated."""
     after = None
     if cursor is not None:
         created, rid = cursor.split("-")
         after = (int(created), rid)
+    try:
+        since_ns, until_ns = _ns("since", since), _ns("until", until)
+    except _BadTime as exc:
+        return JSONResponse(error_body("value_error", ["query", exc.field], str(exc)), 422)
     items, count, nxt = recorder.catalog.page(
         endpoint=endpoint,
         status=status,
-        since_ns=_ns(since),
-        until_ns=_ns(until),
+        since_ns=since_ns,
+        until_ns=until_ns,
         limit=limit,
         cursor=after,
     )

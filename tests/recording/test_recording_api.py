@@ -215,3 +215,15 @@ def test_metrics_count_requests_and_recordings(client):
     assert 'asrs_http_requests_total{method="POST",route="/cycle-time",status="200"} 1.0' in text
     assert 'asrs_recordings_written_total{endpoint="cycle-time"} 1.0' in text
     assert "asrs_recording_bytes_total" in text and "asrs_http_request_duration_seconds" in text
+
+
+@pytest.mark.parametrize("value", ["0.5", "yesterday", "2026-13-45", "2026-02-30T10:00:00Z"])
+def test_time_filters_must_be_iso_8601(client, value):
+    r = client.get("/recordings", params={"since": value})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["query", "since"]
+
+
+def test_time_filters_accept_dates_and_offsets(client):
+    for value in ("2026-03-01", "2026-03-01T08:00:00Z", "2026-03-01T08:00:00.5+02:00"):
+        assert client.get("/recordings", params={"until": value}).status_code == 200

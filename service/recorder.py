@@ -46,6 +46,7 @@ import logging
 import os
 import queue
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -1298,6 +1299,9 @@ def _writer_process(argv: list[str]) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s recording-writer: %(message)s")
     fd, root = int(argv[1]), argv[2]
     rerun_url = argv[3] if len(argv) > 3 else None
+    # Ctrl-C reaches the whole process group: the server decides when the writer stops (it
+    # drains it first), and a writer whose server is gone exits by itself.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     # Background work: when the writer and the request threads want the same core, the
     # requests win; the writer takes the idle time, and a backlog waits durably in the spool.
     with contextlib.suppress(OSError):

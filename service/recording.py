@@ -1405,5 +1405,8 @@ def blueprint_bytes(key: str) -> bytes:
 
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--live"]:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops it by closing stdin
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s live-view: %(message)s")
     _live_main(sys.argv[2])

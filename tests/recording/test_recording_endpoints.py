@@ -218,6 +218,7 @@ def test_distance_capsule_is_shifted_to_rerun_end_anchor(client):
         "b": {"shape": {"kind": "sphere", "radius": 0.1}, "position": [4.0, 2.0, 3.0]},
     }
     out, rec = record(client, "distance", body)
+    assert None not in out["witness_a"], out  # (once seen flaky: NaN witnesses from core?)
     axis = np.array([np.sin(np.pi / 4), 0.0, np.cos(np.pi / 4)])  # local +z after the rotation
     start = np.array([1.0, 2.0, 3.0]) - 0.5 * axis
     assert close32(rec.value("/distance/a/capsules", "Capsules3D:translations"), [start])

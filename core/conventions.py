@@ -52,3 +52,5 @@ MAX_OBSTACLES: Final = 10_000
 MAX_SAMPLE_VALUES: Final = 1_000_000
 
 SECONDS_PER_HOUR: Final = 3600.0
+#: Largest cycle time [s] or throughput [1/h] reported; beyond it the limits are not a crane's.
+MAX_CYCLE_FIGURE: Final = 1.0e12

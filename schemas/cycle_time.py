@@ -133,6 +133,11 @@ class CycleTimeRequest(RequestModel):
         return self
 
 
+class AxisSpeedsOut(ResponseModel):
+    horizontal: float
+    vertical: float
+
+
 class Throughput(ResponseModel):
     single: float = Field(description="[1/h] single-command cycles per hour")
     dual: float = Field(description="[1/h] dual-command cycles per hour (2 operations each)")
@@ -160,6 +165,10 @@ class CycleTimeResponse(RecordedResponse):
 
     rack: RackFace = Field(description="[m] the rack face used (the configured one with warehouse)")
     load_unload_time: float = Field(description="[s] the T_LU used")
+    max_velocity: AxisSpeedsOut = Field(description="[m/s] the speeds used")
+    max_acceleration: AxisSpeedsOut | None = Field(
+        description="[m/s²] the accelerations used; null for the constant-velocity model"
+    )
     t_horizontal: float = Field(description="[s] t_X = L / v_x (eq 8)")
     t_vertical: float = Field(description="[s] t_Z = H / v_z (eq 8)")
     T: float = Field(description="[s] max(t_X, t_Z) (eq 12)")

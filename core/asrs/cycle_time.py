@@ -322,6 +322,11 @@ def cycle_times(
             raise InvalidInput(
                 f"rack.{name} must be in (0, {cv.MAX_LENGTH}] m, got {value}", loc=("rack", name)
             )
+    with np.errstate(all="ignore"):  # overflow is caught below and reported as such
+        return _cycle_times(length, height, horizontal, vertical, load_unload_time, jobs)
+
+
+def _cycle_times(length, height, horizontal, vertical, load_unload_time, jobs) -> CycleTimes:
     t_h = length / horizontal.max_velocity
     t_v = height / vertical.max_velocity
     T, Q = bozer_white_constants(t_h, t_v)
@@ -346,6 +351,20 @@ def cycle_times(
         + leg_time(p2, io, horizontal, vertical)
         + 4.0 * tlu
     )
+    figures = (t_h, t_v, e1, tb, sc, dc, fem_sc, fem_dc, cv.SECONDS_PER_HOUR / sc)
+    if not all(math.isfinite(f) and f <= cv.MAX_CYCLE_FIGURE for f in figures):
+        raise InvalidInput(
+            f"these limits give cycle figures beyond {cv.MAX_CYCLE_FIGURE:g} (s or cycles per "
+            f"hour): rack {length} x {height} m, max_velocity {horizontal.max_velocity} / "
+            f"{vertical.max_velocity} m/s"
+            + (
+                ""
+                if cv_model
+                else f", max_acceleration {horizontal.max_acceleration} / "
+                f"{vertical.max_acceleration} m/s²"
+            )
+            + "; check their units"
+        )
     timed = job_times(
         jobs,
         length=length,

@@ -10,6 +10,7 @@ from core.asrs import AxisTravel, DualJob, SingleJob, cycle_times
 from core.asrs.warehouse import Warehouse
 from core.errors import InvalidInput
 from schemas.cycle_time import (
+    AxisSpeedsOut,
     CycleTimeRequest,
     CycleTimeResponse,
     Fem9851,
@@ -79,6 +80,14 @@ def cycle_time(
     out = CycleTimeResponse(
         rack=RackFace(length=length, height=height),
         load_unload_time=tlu,
+        max_velocity=AxisSpeedsOut(
+            horizontal=horizontal.max_velocity, vertical=vertical.max_velocity
+        ),
+        max_acceleration=None
+        if result.model == "constant-velocity"
+        else AxisSpeedsOut(
+            horizontal=horizontal.max_acceleration, vertical=vertical.max_acceleration
+        ),
         t_horizontal=result.t_horizontal,
         t_vertical=result.t_vertical,
         T=result.T,

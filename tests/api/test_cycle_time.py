@@ -246,3 +246,32 @@ def test_warehouse_errors(client, body, loc, words):
     (err,) = r.json()["detail"]
     assert err["loc"] == loc
     assert words in err["msg"]
+
+
+@pytest.mark.parametrize(
+    "patch",
+    [
+        {"max_acceleration": {"horizontal": 0.5, "vertical": 5e-324}},
+        {"rack": {"length": 1e-320, "height": 1e-320}},
+        {"max_velocity": {"horizontal": 5e-324, "vertical": 1.0}},
+    ],
+)
+def test_limits_whose_figures_overflow_are_422(client, patch):
+    r = post(client, {**BASE, **patch})
+    assert r.status_code == 422, r.text
+    assert "check their units" in r.json()["detail"][0]["msg"]
+
+
+def test_response_states_the_limits_used(client):
+    out = post(client, BASE).json()
+    assert out["max_velocity"] == BASE["max_velocity"] and out["max_acceleration"] is None
+    wh = client.get("/warehouse").json()["config"]["crane"]
+    out = post(client, {"warehouse": True}).json()
+    assert out["max_velocity"] == {
+        "horizontal": wh["travel"]["max_velocity"],
+        "vertical": wh["lift"]["max_velocity"],
+    }
+    assert out["max_acceleration"] == {
+        "horizontal": wh["travel"]["max_acceleration"],
+        "vertical": wh["lift"]["max_acceleration"],
+    }

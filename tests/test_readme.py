@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 BLOCK = re.compile(r"```(sh|bash|python)\n(.*?)```", re.S)
-NOT_RUN = ("make ", "docker ", "rerun ", "PORT=", "pip ")
+NOT_RUN = ("make ", "docker ", "rerun ", ".venv/bin/rerun", "PORT=", "pip ")
 
 
 def examples() -> list[tuple[str, str]]:
@@ -105,7 +105,11 @@ def test_readme_has_examples_for_every_endpoint():
 def test_readme_example_runs_verbatim(server, tmp_path, lang, code):
     code = code.replace("127.0.0.1:8000", server)
     if lang == "sh":
-        script = 'curl() { command curl --fail-with-body "$@"; }\nset -e\n' + code
+        # curl fails on HTTP errors, unless the example asks for the status code itself
+        script = (
+            'curl() { case " $* " in *" -w "*|*" -f"*|*" -sf"*) command curl "$@";; '
+            '*) command curl --fail-with-body "$@";; esac; }\nset -eo pipefail\n' + code
+        )
         proc = subprocess.run(
             ["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=60
         )

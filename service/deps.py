@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Annotated, TypeVar
+from collections.abc import Mapping
+from typing import Annotated, Any
 
+import orjson
 from fastapi import Depends, Request, Response
 from pydantic import BaseModel
 
-from schemas.common import RecordedResponse
 from service.recorder import Recorder
 
-R = TypeVar("R", bound=RecordedResponse)
+_RECORDING_FIELDS = {"recording_id", "recording"}
 
 
 def get_recorder(request: Request) -> Recorder:
@@ -25,23 +26,48 @@ def request_id(request: Request) -> str:
     return request.scope["state"]["request_id"]
 
 
+def encode_result(result: BaseModel | Mapping[str, Any]) -> bytes:
+    """The result's JSON object, without the recording fields, encoded once.
+
+    A pydantic model is encoded by pydantic-core; a mapping (a route's fast path for large
+    numeric bodies, e.g. /plan samples as numpy arrays) by orjson, which writes float64 arrays
+    directly, about 3x faster than converting them to lists first. Both write floats as the
+    shortest repr that round-trips.
+    """
+    if isinstance(result, BaseModel):
+        return result.__pydantic_serializer__.to_json(result, exclude=_RECORDING_FIELDS)
+    return orjson.dumps(
+        {k: v for k, v in result.items() if k not in _RECORDING_FIELDS},
+        option=orjson.OPT_SERIALIZE_NUMPY,
+    )
+
+
 def record_and_respond(
     request: Request,
-    response: Response,
     recorder: Recorder,
     endpoint: str,
     body: BaseModel,
-    result: R,
-) -> R:
-    """Hand the request and its result to the recorder, then stamp the recording fields.
+    result: BaseModel | Mapping[str, Any],
+) -> Response:
+    """Hand the request and its result to the recorder and answer with the same bytes.
 
-    The recorder only observes: it gets JSON-ready copies. When the recording is kept, the
-    response carries ``recording_id`` (= the request id) and the ``X-Recording-Id`` header.
+    The result is encoded once: those bytes go to the recorder's spool and, with the recording
+    fields put in front, to the client. When the recording is kept, the response carries
+    ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
+    ``recording_id`` is null and ``recording`` says why (SPEC §9). The route's
+    ``response_model`` still documents the body in OpenAPI; the fuzzer checks the two agree.
     """
     rid = request_id(request)
-    payload = result.model_dump(mode="json", exclude={"recording_id", "recording"})
-    state = recorder.submit(endpoint, rid, body.model_dump(mode="json"), payload)
-    if state == "kept":
-        response.headers["X-Recording-Id"] = rid
-        return result.model_copy(update={"recording_id": rid, "recording": state})
-    return result.model_copy(update={"recording_id": None, "recording": state})
+    payload = encode_result(result)
+    if getattr(recorder, "enabled", True):
+        state = recorder.submit(endpoint, rid, body.__pydantic_serializer__.to_json(body), payload)
+    else:
+        state = "disabled"
+    kept = state == "kept"
+    head = b'{"recording_id":%s,"recording":"%s"' % (
+        b'"%s"' % rid.encode() if kept else b"null",
+        state.encode(),
+    )
+    content = head + (b"," + payload[1:] if payload != b"{}" else b"}")
+    headers = {"X-Recording-Id": rid} if kept else None
+    return Response(content=content, media_type="application/json", headers=headers)

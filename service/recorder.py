@@ -413,9 +413,17 @@ class Recorder:
     # ------------------------------------------------------------------ request path
 
     def submit(
-        self, endpoint: str, request_id: str, request: dict[str, Any], response: dict[str, Any]
+        self,
+        endpoint: str,
+        request_id: str,
+        request: dict[str, Any] | bytes,
+        response: dict[str, Any] | bytes,
     ) -> str:
-        """Append the entry to the spool durably; never raises, never touches Rerun."""
+        """Append the entry to the spool durably; never raises, never touches Rerun.
+
+        ``request`` and ``response`` are JSON-ready dicts, or their JSON text already encoded
+        (one line, as the route sends it: the spool then reuses those bytes as they are).
+        """
         if not self.enabled:
             return "disabled"
         label = endpoint if _ENDPOINT.match(endpoint) else "invalid"
@@ -464,20 +472,36 @@ class Recorder:
 
     @staticmethod
     def _encode(
-        endpoint: str, rid: str, created_ns: int, request: dict[str, Any], response: dict[str, Any]
+        endpoint: str,
+        rid: str,
+        created_ns: int,
+        request: dict[str, Any] | bytes,
+        response: dict[str, Any] | bytes,
     ) -> bytes:
-        entry = {
-            "v": _SPOOL_FORMAT,
-            "id": rid,
-            "endpoint": endpoint,
-            "created_ns": created_ns,
-            "request": request,
-            "response": response,
-        }
+        head = {"v": _SPOOL_FORMAT, "id": rid, "endpoint": endpoint, "created_ns": created_ns}
+
         # pydantic-core's serializer: ~5x faster than json.dumps on float-heavy bodies, and this
         # runs on the request path. NaN/inf (never in a response) would be written as JSON5-style
-        # constants, which json.loads reads back.
-        return pydantic_core.to_json(entry, inf_nan_mode="constants") + b"\n"
+        # constants, which json.loads reads back. Bytes the route already encoded are spliced
+        # in as they are: a large /plan response is encoded once, for the client and the spool.
+        def text(part: dict[str, Any] | bytes) -> bytes:
+            if isinstance(part, bytes | bytearray | memoryview):
+                raw = bytes(part)
+                if b"\n" in raw or not raw.startswith(b"{"):
+                    raise ValueError("pre-encoded JSON must be one object on one line")
+                return raw
+            return pydantic_core.to_json(part, inf_nan_mode="constants")
+
+        return b"".join(
+            (
+                pydantic_core.to_json(head)[:-1],
+                b',"request":',
+                text(request),
+                b',"response":',
+                text(response),
+                b"}\n",
+            )
+        )
 
     def _append(self, line: bytes) -> tuple[_Segment, int, int]:
         with self._lock:

@@ -54,9 +54,7 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
 
 
 @router.post("/cycle-time", response_model=CycleTimeResponse)
-def cycle_time(
-    body: CycleTimeRequest, request: Request, response: Response, recorder: RecorderDep
-) -> CycleTimeResponse:
+def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
     if body.warehouse:
         w: Warehouse | None = request.app.state.warehouse
@@ -118,4 +116,4 @@ def cycle_time(
         ],
         jobs_total_time=result.jobs_total_time,
     )
-    return record_and_respond(request, response, recorder, "cycle-time", body, out)
+    return record_and_respond(request, recorder, "cycle-time", body, out)

@@ -22,9 +22,7 @@ router = APIRouter(tags=["distance"])
     response_model=DistancePairResponse | DistanceSceneResponse,
     summary="Distance, closest points and penetration between convex bodies (GJK + EPA)",
 )
-def distance(
-    body: DistanceRequest, request: Request, response: Response, recorder: RecorderDep
-) -> DistancePairResponse | DistanceSceneResponse:
+def distance(body: DistanceRequest, request: Request, recorder: RecorderDep) -> Response:
     """With ``b``: one pair, the result at the top level. With ``obstacles``: ``a`` against each
     (results in input order, or only those within ``max_distance``), plus ``nearest`` and
     ``min_distance`` over all obstacles (among colliding ones the deepest is nearest)."""
@@ -37,4 +35,4 @@ def distance(
             call.a, call.obstacles, max_distance=call.max_distance, **call.options
         )
         out = distance_scene_response(scene)
-    return record_and_respond(request, response, recorder, "distance", body, out)
+    return record_and_respond(request, recorder, "distance", body, out)

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request, Response
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
-from schemas.plan import ClearanceOut, PlanAlternative, PlanRequest, PlanResponse, PlanSamples
+from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
 from service.deps import RecorderDep, record_and_respond
 
 router = APIRouter(tags=["plan"])
@@ -55,46 +57,50 @@ def _axes(body: PlanRequest, warehouse: Warehouse) -> _Axes:
     return _Axes(current, target, v, a, CRANE_AXES)
 
 
-def _response(plan: TrajectoryPlan) -> PlanResponse:
-    # The sample lists come from ndarray.tolist() (plain Python floats, finite by construction
-    # in core) and skip re-validation: checking 70,000 floats again would cost about half of
-    # what encoding them costs (bench/bench_plan.py measures the route against that encoding).
-    samples = PlanSamples.model_construct(
-        time=plan.time.tolist(),
-        position=plan.position.tolist(),
-        velocity=plan.velocity.tolist(),
-        acceleration=plan.acceleration.tolist(),
-    )
-    return PlanResponse(
-        mode=plan.mode,
-        synchronization=plan.synchronization,
-        duration=plan.duration,
-        axis_durations=plan.axis_durations.tolist(),
-        n=plan.n.tolist(),
-        phase_times=plan.phase_times.tolist(),
-        peak_velocity=plan.peak_velocity.tolist(),
-        peak_acceleration=plan.peak_acceleration.tolist(),
-        samples=samples,
-        alternatives=None
+def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
+    """The ``PlanResponse`` body as a mapping with numpy arrays, for ``encode_result``.
+
+    The samples (up to 10^6 values) go straight from float64 arrays to JSON: building the
+    pydantic model first would copy them into Python floats and validate them again, which
+    costs about three times the encoding (bench/bench_plan.py). Core guarantees them finite;
+    the fuzz test checks the bytes against ``PlanResponse``.
+    """
+    c = np.ascontiguousarray
+    return {
+        "mode": plan.mode,
+        "synchronization": plan.synchronization,
+        "duration": plan.duration,
+        "axis_durations": c(plan.axis_durations),
+        "n": c(plan.n),
+        "phase_times": c(plan.phase_times),
+        "peak_velocity": c(plan.peak_velocity),
+        "peak_acceleration": c(plan.peak_acceleration),
+        "axes": None,
+        "clearance": None,
+        "samples": {
+            "time": c(plan.time),
+            "position": c(plan.position),
+            "velocity": c(plan.velocity),
+            "acceleration": c(plan.acceleration),
+        },
+        "alternatives": None
         if not plan.alternatives
         else [
-            PlanAlternative(
-                n=alt.n,
-                duration=alt.duration,
-                axis_durations=alt.axis_durations.tolist(),
-                peak_velocity=alt.peak_velocity.tolist(),
-                peak_acceleration=alt.peak_acceleration.tolist(),
-                within_limits=alt.within_limits,
-            )
+            {
+                "n": alt.n,
+                "duration": alt.duration,
+                "axis_durations": c(alt.axis_durations),
+                "peak_velocity": c(alt.peak_velocity),
+                "peak_acceleration": c(alt.peak_acceleration),
+                "within_limits": alt.within_limits,
+            }
             for alt in plan.alternatives
         ],
-    )
+    }
 
 
 @router.post("/plan", response_model=PlanResponse)
-def plan(
-    body: PlanRequest, request: Request, response: Response, recorder: RecorderDep
-) -> PlanResponse:
+def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Response:
     """Plan a rest-to-rest move with the n-period trapezoid and sample it.
 
     The paper's mode (``duration`` + ``n``), or minimum time within ``max_velocity`` and
@@ -116,11 +122,10 @@ def plan(
         at_times=body.at_times,
         compare_n=body.compare_n,
     )
-    out = _response(result)
+    out = _payload(result)
     if axes.names is not None:
-        update: dict = {"axes": axes.names}
-        if body.clearance:
-            c = crane_clearance(warehouse, result)
-            update["clearance"] = ClearanceOut(**dataclasses.asdict(c))
-        out = out.model_copy(update=update)
-    return record_and_respond(request, response, recorder, "plan", body, out)
+        out["axes"] = axes.names
+    if body.clearance:
+        clearance = crane_clearance(warehouse, result)
+        out["clearance"] = ClearanceOut(**dataclasses.asdict(clearance)).model_dump()
+    return record_and_respond(request, recorder, "plan", body, out)

@@ -18,9 +18,7 @@ DEFAULT_STEPS = 200
 
 
 @router.post("/simulate", response_model=SimulateResponse)
-def simulate_route(
-    body: SimulateRequest, request: Request, response: Response, recorder: RecorderDep
-) -> SimulateResponse:
+def simulate_route(body: SimulateRequest, request: Request, recorder: RecorderDep) -> Response:
     """Move a body toward a goal: slide, push, detour or stop on contact."""
     moving = distance_body_to_core(body.body, ("body",))
     obstacles = [
@@ -61,4 +59,4 @@ def simulate_route(
         ],
         obstacle_positions=result.obstacle_positions.tolist(),
     )
-    return record_and_respond(request, response, recorder, "simulate", body, out)
+    return record_and_respond(request, recorder, "simulate", body, out)

@@ -14,7 +14,8 @@ from service.recorder import Recorder
 _RECORDING_FIELDS = {"recording_id", "recording"}
 
 
-def get_recorder(request: Request) -> Recorder:
+async def get_recorder(request: Request) -> Recorder:
+    # async: FastAPI would run a plain-def dependency in its thread pool, a hop per request
     return request.app.state.recorder
 
 
@@ -68,6 +69,8 @@ def record_and_respond(
         b'"%s"' % rid.encode() if kept else b"null",
         state.encode(),
     )
-    content = head + (b"," + payload[1:] if payload != b"{}" else b"}")
+    # one copy of a body that may be megabytes: join reads the payload through a view
+    tail = (b",", memoryview(payload)[1:]) if payload != b"{}" else (b"}",)
+    content = b"".join((head, *tail))
     headers = {"X-Recording-Id": rid} if kept else None
     return Response(content=content, media_type="application/json", headers=headers)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
 from core.asrs import AxisTravel, DualJob, SingleJob, cycle_times
 from core.asrs.warehouse import Warehouse
@@ -20,6 +21,10 @@ from schemas.cycle_time import (
 )
 from schemas.warehouse import Location, RackFace
 from service.deps import RecorderDep, record_and_respond
+from service.recorder import Recorder
+
+#: Requests with up to this many jobs are computed on the event loop.
+INLINE_JOBS = 200
 
 router = APIRouter(tags=["cycle-time"])
 
@@ -54,8 +59,15 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
 
 
 @router.post("/cycle-time", response_model=CycleTimeResponse)
-def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
+async def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
+    # well under a millisecond without many jobs: less than the hop to the thread pool
+    if len(body.jobs) <= INLINE_JOBS:
+        return _cycle_time(body, request, recorder)
+    return await run_in_threadpool(_cycle_time, body, request, recorder)
+
+
+def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) -> Response:
     if body.warehouse:
         w: Warehouse | None = request.app.state.warehouse
         length, height = w.length, w.height

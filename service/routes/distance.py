@@ -8,11 +8,16 @@ non-convergence is a ``status`` in the result, never an error.
 from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
 from core import geometry
 from schemas.distance import DistancePairResponse, DistanceRequest, DistanceSceneResponse
 from service.deps import RecorderDep, record_and_respond
 from service.mappers import distance_call, distance_pair_response, distance_scene_response
+from service.recorder import Recorder
+
+#: Scenes up to this many obstacles are computed on the event loop.
+INLINE_OBSTACLES = 100
 
 router = APIRouter(tags=["distance"])
 
@@ -22,10 +27,18 @@ router = APIRouter(tags=["distance"])
     response_model=DistancePairResponse | DistanceSceneResponse,
     summary="Distance, closest points and penetration between convex bodies (GJK + EPA)",
 )
-def distance(body: DistanceRequest, request: Request, recorder: RecorderDep) -> Response:
+async def distance(body: DistanceRequest, request: Request, recorder: RecorderDep) -> Response:
     """With ``b``: one pair, the result at the top level. With ``obstacles``: ``a`` against each
     (results in input order, or only those within ``max_distance``), plus ``nearest`` and
     ``min_distance`` over all obstacles (among colliding ones the deepest is nearest)."""
+    # a pair or a small scene takes microseconds, less than the hop to the thread pool; large
+    # scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop
+    if body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES:
+        return _distance(body, request, recorder)
+    return await run_in_threadpool(_distance, body, request, recorder)
+
+
+def _distance(body: DistanceRequest, request: Request, recorder: Recorder) -> Response:
     call = distance_call(body)
     out: DistancePairResponse | DistanceSceneResponse
     if call.b is not None:

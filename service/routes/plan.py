@@ -8,12 +8,14 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
 from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
 from service.deps import RecorderDep, record_and_respond
+from service.recorder import Recorder
 
 router = APIRouter(tags=["plan"])
 
@@ -99,14 +101,39 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
     }
 
 
+#: Sample-axis values up to which a plan is computed on the event loop (about 2 ms of work).
+INLINE_VALUES = 100_000
+
+
+def _light(body: PlanRequest) -> bool:
+    """A plan cheap enough to compute inline: bounded sampling and no clearance check."""
+    axes = len(body.current_position) if body.current_position is not None else 3
+    count = body.samples if body.samples is not None else None
+    if body.at_times is not None:
+        count = len(body.at_times)
+    if body.sample_period is None and count is None:
+        count = 101
+    return not body.clearance and count is not None and count * axes <= INLINE_VALUES
+
+
 @router.post("/plan", response_model=PlanResponse)
-def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Response:
+async def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Response:
     """Plan a rest-to-rest move with the n-period trapezoid and sample it.
 
     The paper's mode (``duration`` + ``n``), or minimum time within ``max_velocity`` and
     ``max_acceleration`` (optionally for a given ``n``, or stretched to a given ``duration``),
     with ``phase``, ``time`` or ``none`` synchronization across axes.
     """
+    # A typical plan takes a millisecond or two; the hop to the thread pool costs about as
+    # much again (bench/bench_plan.py), so light plans run inline and only large samplings
+    # and clearance checks, which could hold the event loop for tens of milliseconds, go to
+    # the pool.
+    if _light(body):
+        return _plan(body, request, recorder)
+    return await run_in_threadpool(_plan, body, request, recorder)
+
+
+def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
     warehouse = request.app.state.warehouse
     axes = _axes(body, warehouse)
     result = plan_trapezoid(

@@ -244,6 +244,12 @@ class PlanResponse(RecordedResponse):
     )
     synchronization: Literal["phase", "time", "none"]
     duration: float = Field(description="[s] when the last axis arrives")
+    current_position: list[float] = Field(
+        description="[m] start per axis (as given, or the crane's at from_location)"
+    )
+    target_position: list[float] = Field(
+        description="[m] goal per axis (as given, or the crane's at to_location)"
+    )
     axis_durations: list[float] = Field(description="[s] arrival time per axis")
     n: list[float] = Field(description="[-] number of periods per axis")
     phase_times: list[tuple[float, float]] = Field(

@@ -610,6 +610,14 @@ def _crane_motion(
 # ============================================================================ /plan
 
 
+def _plan_ends(request: dict[str, Any], response: dict[str, Any]) -> tuple[list, list]:
+    """Start and goal per axis: the response's (resolved from warehouse locations too)."""
+    return (
+        response.get("current_position") or request["current_position"],
+        response.get("target_position") or request["target_position"],
+    )
+
+
 def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[str, Any]):
     """Position, velocity and acceleration per axis on ``t``; the compare_n family; axis space."""
     samples = response["samples"]
@@ -632,8 +640,8 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
 
     alternatives = response.get("alternatives") or []
     if alternatives:
-        current = np.asarray(request["current_position"], dtype=np.float64)
-        target = np.asarray(request["target_position"], dtype=np.float64)
+        current = np.asarray(_plan_ends(request, response)[0], dtype=np.float64)
+        target = np.asarray(_plan_ends(request, response)[1], dtype=np.float64)
         end = max(float(a["duration"]) for a in alternatives) or 1.0
         ft = np.linspace(0.0, end, FAMILY_SAMPLES)
         shown = min(m, FAMILY_AXES)
@@ -657,7 +665,7 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
 
     if 2 <= m <= 3:
         p = series["position"].reshape(m, -1).T
-        ends = np.array([request["current_position"], request["target_position"]], float)
+        ends = np.array(_plan_ends(request, response), float)
         if m == 2:
             p = np.c_[p, np.zeros(len(p))]
             ends = np.c_[ends, np.zeros(2)]
@@ -704,7 +712,8 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
     for i in range(m):
         t1, t2 = response["phase_times"][i]
         head += (
-            f"| {i} | {_g(request['current_position'][i])} | {_g(request['target_position'][i])} "
+            f"| {i} | {_g(_plan_ends(request, response)[0][i])} "
+            f"| {_g(_plan_ends(request, response)[1][i])} "
             f"| {_g(response['n'][i])} | {_g(response['axis_durations'][i])} "
             f"| {_g(t1)}, {_g(t2)} | {_g(response['peak_velocity'][i])} "
             f"| {_g(response['peak_acceleration'][i])} |\n"
@@ -1375,7 +1384,7 @@ def blueprint_key(endpoint: str, request: dict[str, Any], response: dict[str, An
     if endpoint == "cycle-time":
         return "cycle-time+jobs" if response.get("jobs") else "cycle-time"
     if endpoint == "plan":
-        m = len(request.get("current_position") or ())
+        m = len(response.get("n") or ())
         key = "plan"
         if response.get("alternatives"):
             key += "+family"

@@ -72,6 +72,8 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
         "mode": plan.mode,
         "synchronization": plan.synchronization,
         "duration": plan.duration,
+        "current_position": c(plan.current_position),
+        "target_position": c(plan.target_position),
         "axis_durations": c(plan.axis_durations),
         "n": c(plan.n),
         "phase_times": c(plan.phase_times),

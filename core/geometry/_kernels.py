@@ -1480,8 +1480,10 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
 @njit(**_JIT)
 def pair_nv(ra, rb, tol, maxit, flags):
     """``pair`` for two bodies without vertex arrays (fewer arguments to unbox from Python)."""
-    ws = np.empty(WS)
-    out = np.empty(OUT)
+    # zeroed, not np.empty: a path that reads a simplex slot it did not fill must see 0, not
+    # whatever the allocator left there (intermittent NaN witnesses were seen over HTTP)
+    ws = np.zeros(WS)
+    out = np.zeros(OUT)
     nov = np.empty((0, 3))
     pair_into(_tup(ra), nov, _tup(rb), nov, tol, maxit, flags, out, ws)
     return (
@@ -1507,8 +1509,8 @@ def pair(ra, va, rb, vb, tol, maxit, flags):
     """Entry point for one pair from Python. Returns ``(distance, depth, iterations, status,
     colliding, witness_a (3), witness_b (3), normal (3))`` as one flat tuple: boxing numbers
     is cheaper than allocating and returning an array."""
-    ws = np.empty(WS)
-    out = np.empty(OUT)
+    ws = np.zeros(WS)
+    out = np.zeros(OUT)
     pair_into(_tup(ra), va, _tup(rb), vb, tol, maxit, flags, out, ws)
     return (
         out[O_DIST],
@@ -1572,7 +1574,7 @@ def scene(ra, va, rows, verts, tol, maxit, flags, max_distance, out, done):
     Among colliding obstacles the nearest is the deepest.
     """
     n = rows.shape[0]
-    ws = np.empty(WS)
+    ws = np.zeros(WS)
     rt = _tup(ra)
     nevaluated = 0
     best = np.inf

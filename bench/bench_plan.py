@@ -131,18 +131,23 @@ def start_server(recording: bool, recordings_dir: str) -> tuple[subprocess.Popen
          "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
         cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
+    return _wait_ready(proc, port, "GET", "/health")
+
+
+def _wait_ready(proc: subprocess.Popen, port: int, method: str, path: str):
+    """``(proc, port)`` once ``method path`` answers 200 (within 60 s)."""
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         try:
             conn = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
-            conn.request("GET", "/health")
+            conn.request(method, path, body=b"{}" if method == "POST" else None)
             if conn.getresponse().status == 200:
                 conn.close()
                 return proc, port
         except OSError:
             time.sleep(0.2)
     proc.kill()
-    raise RuntimeError("server did not start")
+    raise RuntimeError(f"server on port {port} did not start")
 
 
 REFERENCE_APP = """
@@ -177,18 +182,7 @@ def start_reference(body: bytes, tmp: str) -> tuple[subprocess.Popen, int]:
          "--port", str(port), "--log-level", "warning"],
         cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
-            conn.request("POST", "/plan", body=b"{}")
-            if conn.getresponse().status == 200:
-                conn.close()
-                return proc, port
-        except OSError:
-            time.sleep(0.2)
-    proc.kill()
-    raise RuntimeError("reference server did not start")
+    return _wait_ready(proc, port, "POST", "/plan")
 
 
 def end_to_end(port: int, body: bytes, repeats: int) -> tuple[float, float, bytes]:

@@ -5,76 +5,28 @@ Conversions between the wire model (``schemas.warehouse``) and ``core.asrs.wareh
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from core.asrs.warehouse import DEMO_WAREHOUSE, AxisLimits, Crane, Warehouse
-from schemas.warehouse import (
-    AxisLimitsConfig,
-    Box,
-    CraneConfig,
-    RackFace,
-    StructureBody,
-    WarehouseConfig,
-    WarehouseResponse,
-)
+from schemas.warehouse import Box, RackFace, StructureBody, WarehouseConfig, WarehouseResponse
 
 
 class WarehouseFileError(RuntimeError):
     """The warehouse file cannot be read or is not a valid warehouse model."""
 
 
-def _limits(c: AxisLimitsConfig) -> AxisLimits:
-    return AxisLimits(c.max_velocity, c.max_acceleration)
-
-
 def from_config(cfg: WarehouseConfig) -> Warehouse:
-    c = cfg.crane
-    crane = Crane(
-        travel=_limits(c.travel),
-        lift=_limits(c.lift),
-        fork=_limits(c.fork),
-        load_unload_time=c.load_unload_time,
-        mast_half_extents=c.mast_half_extents,
-        carriage_half_extents=c.carriage_half_extents,
-        fork_half_extents=c.fork_half_extents,
-        camera_half_extents=c.camera_half_extents,
-        camera_offset=c.camera_offset,
-        fork_clearance=c.fork_clearance,
-    )
-    fields = cfg.model_dump(exclude={"crane"})
-    return Warehouse(**fields, crane=crane)
+    """Wire model -> core (same field names on both sides)."""
+    crane = cfg.crane.model_dump()
+    for axis in ("travel", "lift", "fork"):
+        crane[axis] = AxisLimits(**crane[axis])
+    return Warehouse(**cfg.model_dump(exclude={"crane"}), crane=Crane(**crane))
 
 
 def to_config(w: Warehouse) -> WarehouseConfig:
-    c = w.crane
-
-    def limits(a: AxisLimits) -> AxisLimitsConfig:
-        return AxisLimitsConfig(max_velocity=a.max_velocity, max_acceleration=a.max_acceleration)
-
-    crane = CraneConfig(
-        travel=limits(c.travel),
-        lift=limits(c.lift),
-        fork=limits(c.fork),
-        load_unload_time=c.load_unload_time,
-        mast_half_extents=c.mast_half_extents,
-        carriage_half_extents=c.carriage_half_extents,
-        fork_half_extents=c.fork_half_extents,
-        camera_half_extents=c.camera_half_extents,
-        camera_offset=c.camera_offset,
-        fork_clearance=c.fork_clearance,
-    )
-    return WarehouseConfig(
-        name=w.name,
-        bays=w.bays,
-        levels=w.levels,
-        bay_width=w.bay_width,
-        level_height=w.level_height,
-        rack_depth=w.rack_depth,
-        aisle_width=w.aisle_width,
-        upright_width=w.upright_width,
-        beam_height=w.beam_height,
-        crane=crane,
-    )
+    """Core -> wire model (same field names on both sides)."""
+    return WarehouseConfig.model_validate(dataclasses.asdict(w))
 
 
 def load_warehouse(path: Path | None) -> Warehouse:

@@ -40,6 +40,7 @@ each (measured with rerun-sdk 0.41: +400 threads per 200 recordings).
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import math
@@ -610,6 +611,55 @@ def _crane_motion(
 # ============================================================================ /plan
 
 
+CRANE_AXES = ["travel", "lift", "fork"]
+#: Most instants of a crane animation (a plan may have up to 10^6 samples).
+CRANE_FRAMES = 2000
+_CRANE_COLORS = {"mast": (200, 200, 60), "carriage": (230, 140, 40), "fork": (230, 70, 70),
+                 "camera": (80, 200, 255)}  # fmt: skip
+
+
+@functools.lru_cache(maxsize=1)
+def _warehouse() -> Any:
+    """The service's configured warehouse (the writer inherits the server's environment)."""
+    from service.settings import Settings
+    from service.warehouse import load_warehouse
+
+    return load_warehouse(Settings().warehouse_file)
+
+
+def _log_crane(rec: rr.RecordingStream, t: np.ndarray, position: np.ndarray) -> None:
+    """The rack (static) and the crane moving along the plan by its direct kinematics (§8).
+
+    ``position`` is (3, k): travel x, lift z, fork y. The parts' centres are affine in the axis
+    positions, so four evaluations of the kinematics give them at every instant.
+    """
+    w = _warehouse()
+    parts = w.structure()
+    rec.log(
+        "warehouse/rack",
+        rr.Boxes3D(
+            centers=[p.center for p in parts],
+            half_sizes=[p.half_extents for p in parts],
+            colors=[(110, 120, 140)],
+        ),
+        static=True,
+    )
+    k = position.shape[1]
+    pick = np.unique(np.linspace(0, k - 1, min(k, CRANE_FRAMES)).round().astype(int))
+    x, z, y = position[0, pick], position[1, pick], position[2, pick]
+    base = np.array([p.center for p in w.crane_parts(0.0, 0.0, 0.0)])
+    dx = np.array([p.center for p in w.crane_parts(1.0, 0.0, 0.0)]) - base
+    dz = np.array([p.center for p in w.crane_parts(0.0, 1.0, 0.0)]) - base
+    dy = np.array([p.center for p in w.crane_parts(0.0, 0.0, 1.0)]) - base
+    times = rr.TimeColumn("t", duration=t[pick])
+    for i, part in enumerate(w.crane_parts(0.0, 0.0, 0.0)):
+        path = f"warehouse/crane/{part.name}"
+        color = _CRANE_COLORS.get(part.name, (200, 200, 200))
+        rec.log(path, rr.Boxes3D(half_sizes=[part.half_extents], colors=[color]), static=True)
+        centers = base[i] + np.outer(x, dx[i]) + np.outer(z, dz[i]) + np.outer(y, dy[i])
+        rec.send_columns(path, indexes=[times], columns=rr.Transform3D.columns(translation=centers))
+
+
 def _plan_ends(request: dict[str, Any], response: dict[str, Any]) -> tuple[list, list]:
     """Start and goal per axis: the response's (resolved from warehouse locations too)."""
     return (
@@ -624,13 +674,15 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
     t = np.asarray(samples["time"], dtype=np.float64)
     series = {q: np.asarray(samples[q], dtype=np.float64) for q in _PLAN_QUANTITIES}
     m = series["position"].shape[0]
+    axes = response.get("axes")
+    labels = list(axes) if axes and len(axes) == m else [f"axis {i}" for i in range(m)]
     # One entity per quantity, one scalar per axis in each row: a single chunk per plot.
     for quantity, unit in _PLAN_QUANTITIES.items():
         path = f"plan/{quantity}"
         rec.log(
             path,
             rr.SeriesLines(
-                names=[f"axis {i} [{unit}]" for i in range(m)],
+                names=[f"{label} [{unit}]" for label in labels],
                 colors=[_axis_color(i) for i in range(m)],
                 widths=[2.0] * m,
             ),
@@ -700,6 +752,9 @@ def log_plan(rec: rr.RecordingStream, request: dict[str, Any], response: dict[st
             indexes=[rr.TimeColumn("t", duration=t)],
             columns=rr.Points3D.columns(positions=p),
         )
+
+    if response.get("axes") == CRANE_AXES:
+        _log_crane(rec, t, series["position"].reshape(m, -1))
 
     rows = [
         ("mode", response["mode"]),
@@ -1296,8 +1351,15 @@ def _blueprint_cycle_time(jobs: bool) -> rrb.Blueprint:
     )
 
 
-def _blueprint_plan(family: bool, space: bool) -> rrb.Blueprint:
+def _blueprint_plan(family: bool, space: bool, crane: bool = False) -> rrb.Blueprint:
     right: list[Any] = [_documents()]
+    if crane:
+        right.append(
+            rrb.Spatial3DView(
+                origin="/warehouse", name="Crane in the rack (play t)",
+                line_grid=rrb.LineGrid3D(visible=False),
+            )
+        )  # fmt: skip
     if family:
         right.append(
             rrb.Tabs(
@@ -1372,6 +1434,8 @@ _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "plan+family": lambda: _blueprint_plan(family=True, space=False),
     "plan+space": lambda: _blueprint_plan(family=False, space=True),
     "plan+family+space": lambda: _blueprint_plan(family=True, space=True),
+    "plan+crane": lambda: _blueprint_plan(family=False, space=False, crane=True),
+    "plan+family+crane": lambda: _blueprint_plan(family=True, space=False, crane=True),
     "distance": _blueprint_distance,
     "simulate": _blueprint_simulate,
     "other": _blueprint_other,
@@ -1388,7 +1452,9 @@ def blueprint_key(endpoint: str, request: dict[str, Any], response: dict[str, An
         key = "plan"
         if response.get("alternatives"):
             key += "+family"
-        if 2 <= m <= 3:
+        if response.get("axes") == CRANE_AXES:
+            key += "+crane"
+        elif 2 <= m <= 3:
             key += "+space"
         return key
     if endpoint in ("distance", "simulate"):

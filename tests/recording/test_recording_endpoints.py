@@ -150,6 +150,25 @@ def test_plan_recording_series_equal_the_samples(client):
     assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN}
 
 
+def test_plan_between_locations_shows_the_crane_moving_in_the_rack(client):
+    body = {"from_location": {"bay": 2, "level": 1}, "to_location": {"bay": 15, "level": 6},
+            "synchronization": "time", "samples": 41}  # fmt: skip
+    out, rec = record(client, "plan", body)
+    structure = client.get("/warehouse").json()["structure"]
+    centers = rec.value("/warehouse/rack", "Boxes3D:centers")
+    assert close32(centers, [b["position"] for b in structure])
+    t, translations = rec.series("/warehouse/crane/mast", "Transform3D:translation")
+    assert close32(t, out["samples"]["time"])
+    x = np.array([v[0][0] for v in translations])
+    assert close32(x, out["samples"]["position"][0])  # the mast follows the travel axis
+    t, carriage = rec.series("/warehouse/crane/carriage", "Transform3D:translation")
+    z = np.array([v[0][2] for v in carriage])
+    lift = np.array(out["samples"]["position"][1])
+    assert np.allclose(z - lift, z[0] - lift[0], atol=1e-5)  # and the carriage the lift axis
+    names = rec.value("/plan/position", "SeriesLines:names")
+    assert names == ["travel [m]", "lift [m]", "fork [m]"]
+
+
 def test_plan_recording_compare_n_family(client):
     body = {
         "current_position": [0.0],

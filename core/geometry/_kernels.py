@@ -1477,15 +1477,9 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
         out[O_STATUS] = est
 
 
-@njit(**_JIT)
-def pair_nv(ra, rb, tol, maxit, flags):
-    """``pair`` for two bodies without vertex arrays (fewer arguments to unbox from Python)."""
-    # zeroed, not np.empty: a path that reads a simplex slot it did not fill must see 0, not
-    # whatever the allocator left there (intermittent NaN witnesses were seen over HTTP)
-    ws = np.zeros(WS)
-    out = np.zeros(OUT)
-    nov = np.empty((0, 3))
-    pair_into(_tup(ra), nov, _tup(rb), nov, tol, maxit, flags, out, ws)
+@njit(inline="always", **_JIT)
+def _flat_result(out):
+    """A pair's ``out`` row as the flat tuple the Python side unpacks (see ``pair``)."""
     return (
         out[O_DIST],
         out[O_DEPTH],
@@ -1502,6 +1496,18 @@ def pair_nv(ra, rb, tol, maxit, flags):
         out[O_N + 1],
         out[O_N + 2],
     )
+
+
+@njit(**_JIT)
+def pair_nv(ra, rb, tol, maxit, flags):
+    """``pair`` for two bodies without vertex arrays (fewer arguments to unbox from Python)."""
+    # zeroed, not np.empty: a path that reads a simplex slot it did not fill must see 0, not
+    # whatever the allocator left there (intermittent NaN witnesses were seen over HTTP)
+    ws = np.zeros(WS)
+    out = np.zeros(OUT)
+    nov = np.empty((0, 3))
+    pair_into(_tup(ra), nov, _tup(rb), nov, tol, maxit, flags, out, ws)
+    return _flat_result(out)
 
 
 @njit(**_JIT)
@@ -1512,22 +1518,7 @@ def pair(ra, va, rb, vb, tol, maxit, flags):
     ws = np.zeros(WS)
     out = np.zeros(OUT)
     pair_into(_tup(ra), va, _tup(rb), vb, tol, maxit, flags, out, ws)
-    return (
-        out[O_DIST],
-        out[O_DEPTH],
-        int(out[O_ITER]),
-        int(out[O_STATUS]),
-        out[O_COLL] != 0.0,
-        out[O_WA],
-        out[O_WA + 1],
-        out[O_WA + 2],
-        out[O_WB],
-        out[O_WB + 1],
-        out[O_WB + 2],
-        out[O_N],
-        out[O_N + 1],
-        out[O_N + 2],
-    )
+    return _flat_result(out)
 
 
 # ---- scene ---------------------------------------------------------------------------------

@@ -8,15 +8,18 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    response say ``"kept"``: from that moment the entry survives a SIGKILL. Nothing here touches
    Rerun. Past ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer
    gives ``"failed"``. Each outcome has a counter; the request itself never fails.
-2. **Writer** (the only code that calls Rerun, through :func:`service.recording.render`): a
-   child process by default (its own interpreter: rendering costs the request threads neither
-   the GIL nor their core), or a thread (``recording_writer = "thread"``, for fault-injection
-   tests). A feeder thread hands it jobs (spool file, offset, length; at most ``_WINDOW`` in
-   flight); it reads the entry back from the spool, renders it, writes ``.<id>.<pid>.tmp`` in
-   the day directory, fsyncs, renames it to ``<YYYY-MM-DD UTC>/<id>.rrd``, appends a line to
-   that day's ``index.jsonl`` (endpoint and creation time, for ``GET /recordings``) and reports
-   back; a collector thread applies the reports to the catalog and the metrics. A writer
-   process that dies is restarted and given its unfinished jobs again.
+2. **Writers** (the only code that calls Rerun, through :func:`service.recording.render`):
+   ``recording_writers`` child processes by default (each its own interpreter: rendering costs
+   the request threads neither the GIL nor their core, and the writers render side by side),
+   or one thread (``recording_writer = "thread"``, for fault-injection tests). A feeder thread
+   hands each job (spool file, offset, length) to the writer with the fewest unfinished jobs,
+   at most ``_WINDOW`` in flight in all; the writer reads the entry back from the spool,
+   renders it, writes ``.<id>.<pid>.tmp`` in the day directory, fsyncs, renames it to
+   ``<YYYY-MM-DD UTC>/<id>.rrd``, appends a line to that day's ``index.jsonl`` (endpoint and
+   creation time, for ``GET /recordings``; one short ``O_APPEND`` write, so writers never
+   interleave) and reports back; one collector thread per writer applies the reports to the
+   catalog and the metrics. A writer process that dies is restarted and given its unfinished
+   jobs again.
 3. **Compaction**: when every entry of a spool segment is rendered, the touched directories and
    indexes are fsynced and the segment is emptied (the active one is truncated, older ones
    deleted), so the spool stays near zero bytes whenever the writer keeps up.
@@ -32,8 +35,8 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    those older than ``retention_max_age_days``.
 
 Threads of the server: the request threads (``submit``, the catalog reads of the routes), the
-feeder and the collector. ``_lock`` guards the spool, the catalog has its own lock, and Rerun
-is used by the writer only, from one thread (``flush_and_cleanup_orphaned_recordings``
+feeder and the collectors. ``_lock`` guards the spool, the catalog has its own lock, and Rerun
+is used by the writers only, each from one thread (``flush_and_cleanup_orphaned_recordings``
 deadlocked when called from several threads).
 """
 
@@ -277,6 +280,17 @@ class _Job:
                 self.length)  # fmt: skip
 
 
+class _Lane:
+    """One writer, the jobs handed to it and not finished yet, and the thread listening to it."""
+
+    def __init__(self, index: int, handle: _WriterHandle) -> None:
+        self.index = index
+        self.handle = handle
+        self.outstanding: dict[str, _Job] = {}  # guarded by the recorder's _lock
+        self.fault: str | None = None  # reported by this writer
+        self.collector: threading.Thread | None = None
+
+
 class Recorder:
     """Hands each request's data to the recording writer, durably.
 
@@ -287,7 +301,8 @@ class Recorder:
     ----------
     settings : Settings
         ``recordings_dir``, ``recording_enabled``, ``spool_max_bytes``, ``retention_*``,
-        ``rerun_url``, ``recording_drain_seconds``, ``recording_writer``.
+        ``rerun_url``, ``recording_drain_seconds``, ``recording_writer``,
+        ``recording_writers``.
     metrics : Metrics, optional
         Where the counters go; a private :class:`Metrics` when omitted (``self.metrics``).
     """
@@ -307,29 +322,39 @@ class Recorder:
         self._next_seq = 1
         self._spool_bytes = 0
         self._dir_fault: str | None = None  # the recordings dir is unusable (parent side)
-        self._writer_fault: str | None = None  # reported by the writer
         self._recovered = False
         self._started = False
         self._stopping = False
         self._stopped = False
-        self._sent: dict[str, _Job] = {}  # handed to the writer, not finished yet
+        self._sent: dict[str, _Lane] = {}  # handed to a writer, not finished yet
         self._window = threading.Semaphore(_WINDOW)
-        self._writer: _WriterHandle | None = None
+        #: The writers: processes side by side (rendering is CPU-bound and each has its own
+        #: GIL), or one thread. Each renders its own jobs; Rerun stays one thread per process.
+        self._lanes: list[_Lane] = []
         self._feeder: threading.Thread | None = None
-        self._collector: threading.Thread | None = None
+        self._lanes_running = 0
         self._exited = threading.Event()
+        self._maintenance = threading.Lock()
         self._dirty_days: set[str] = set()
         self._last_maintenance = 0.0
         self.metrics.recorder_healthy.set(0)
 
     @property
     def _fault(self) -> str | None:
-        return self._dir_fault or self._writer_fault
+        if self._dir_fault is not None:
+            return self._dir_fault
+        return next((lane.fault for lane in self._lanes if lane.fault is not None), None)
+
+    @property
+    def writers(self) -> int:
+        """How many writers render: ``recording_writers`` processes, or one thread."""
+        return 1 if self.mode == "thread" else self.settings.recording_writers
 
     # ------------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        """Recover the spool and the catalog, then start the writer and its two threads."""
+        """Recover the spool and the catalog, then start the writers, the feeder and one
+        collector thread per writer."""
         if self._started:
             return
         self._started = True
@@ -340,13 +365,19 @@ class Recorder:
             log.error("recorder faulted: %s", self._dir_fault)
         if not self.enabled:
             return
-        self._writer = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
+        self._lanes = [
+            _Lane(k, _WriterHandle.start(self.mode, self.root, self.settings.rerun_url))
+            for k in range(self.writers)
+        ]
+        self._lanes_running = len(self._lanes)
         self._feeder = threading.Thread(target=self._feed, name="recording-feeder", daemon=True)
-        self._collector = threading.Thread(
-            target=self._collect, name="recording-collector", daemon=True
-        )
         self._feeder.start()
-        self._collector.start()
+        for lane in self._lanes:
+            lane.collector = threading.Thread(
+                target=self._collect, args=(lane,), name=f"recording-collector-{lane.index}",
+                daemon=True,
+            )  # fmt: skip
+            lane.collector.start()
         self._update_health()
 
     def stop(self, timeout: float | None = None) -> None:
@@ -357,18 +388,20 @@ class Recorder:
         if self._stopped:
             return
         self._stopped = True
-        if self._writer is not None:
+        if self._lanes:
             wait = self.settings.recording_drain_seconds if timeout is None else timeout
             self._stopping = True
             self._queue.put(_STOP)
             if not self._exited.wait(wait):
                 log.warning(
-                    "recording writer did not drain within %.1f s; rest stays in spool", wait
+                    "recording writers did not drain within %.1f s; rest stays in spool", wait
                 )
-                self._writer.abort()
+                for lane in self._lanes:
+                    lane.handle.abort()
             self._exited.wait(10.0)
-            self._writer.close()
-            for thread in (self._feeder, self._collector):
+            for lane in self._lanes:
+                lane.handle.close()
+            for thread in (self._feeder, *(lane.collector for lane in self._lanes)):
                 if thread is not None:
                     thread.join(5.0)
         with self._lock:
@@ -701,73 +734,80 @@ class Recorder:
     # ------------------------------------------------------------------ parent threads
 
     def _feed(self) -> None:
-        """Hand queued jobs to the writer, at most ``_WINDOW`` outstanding."""
-        assert self._writer is not None
+        """Hand queued jobs to the least busy writer, at most ``_WINDOW`` outstanding in all."""
         while True:
             job = self._queue.get()
             if job is _STOP:
-                self._writer.send(None)
+                for lane in self._lanes:
+                    with contextlib.suppress(OSError, ValueError):
+                        lane.handle.send(None)
                 return
             self._window.acquire()
             with self._lock:
-                self._sent[job.id] = job
+                lane = min(self._lanes, key=lambda lane: len(lane.outstanding))
+                lane.outstanding[job.id] = job
+                self._sent[job.id] = lane
+                handle = lane.handle
             try:
-                self._writer.send(job.wire())
-            except (OSError, ValueError):  # the writer is gone: the collector restarts it
+                handle.send(job.wire())
+            except (OSError, ValueError):  # that writer is gone: its collector restarts it
                 pass
 
-    def _collect(self) -> None:
-        """Apply what the writer reports; restart it if it dies; run retention."""
-        assert self._writer is not None
+    def _collect(self, lane: _Lane) -> None:
+        """Apply what one writer reports; restart it if it dies; run retention."""
         while True:
             try:
-                event = self._writer.recv(_MAINTENANCE_PERIOD)
+                event = lane.handle.recv(_MAINTENANCE_PERIOD)
             except EOFError:
                 if self._stopping:
                     break
-                self._restart_writer()
+                self._restart_writer(lane)
                 continue
             if event is not None:
                 if event[0] == "exit":
                     break
-                self._apply(event)
+                self._apply(lane, event)
             if time.monotonic() - self._last_maintenance >= _MAINTENANCE_PERIOD:
                 self._maintain()
-        self._maintain()
-        self._exited.set()
-        self._update_health()
-
-    def _restart_writer(self) -> None:
-        log.error("recording writer died; restarting it")
-        self._writer_fault = "writer died; restarting"
-        self._update_health()
-        assert self._writer is not None
-        self._writer.close()
-        time.sleep(_RETRY_DELAYS[0])
-        self._writer = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
         with self._lock:
-            outstanding = list(self._sent.values())
-        for job in outstanding:
-            self._writer.send(job.wire())
+            self._lanes_running -= 1
+            last = self._lanes_running == 0
+        if last:
+            self._maintain(wait=True)
+            self._exited.set()
+        self._update_health()
 
-    def _apply(self, event: tuple) -> None:
+    def _restart_writer(self, lane: _Lane) -> None:
+        log.error("recording writer %d died; restarting it", lane.index)
+        lane.fault = "writer died; restarting"
+        self._update_health()
+        lane.handle.close()
+        time.sleep(_RETRY_DELAYS[0])
+        handle = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
+        with self._lock:
+            lane.handle = handle
+            outstanding = list(lane.outstanding.values())
+        for job in outstanding:
+            handle.send(job.wire())
+
+    def _apply(self, lane: _Lane, event: tuple) -> None:
         kind = event[0]
         if kind == "ready":
-            if self._writer_fault == "writer died; restarting":
-                self._writer_fault = None
+            if lane.fault == "writer died; restarting":
+                lane.fault = None
         elif kind == "fault":
-            if self._writer_fault != event[1]:
+            if lane.fault != event[1]:
                 log.error("recorder faulted: %s", event[1])
-            self._writer_fault = event[1]
+            lane.fault = event[1]
         elif kind == "ok":
-            if self._writer_fault is not None:
-                log.warning("recorder recovered from: %s", self._writer_fault)
-            self._writer_fault = None
+            if lane.fault is not None:
+                log.warning("recorder recovered from: %s", lane.fault)
+            lane.fault = None
         elif kind == "done":
             _, rid, size, seconds, visuals_error, day = event
+            self._dirty_days.add(day)  # before the spool entry can be compacted away
             job = self._finish(rid, status="kept", size=size)
             if job is not None:
-                self._dirty_days.add(day)
                 self.metrics.recordings_written.labels(job.endpoint).inc()
                 self.metrics.recording_bytes.inc(size)
                 self.metrics.recording_render_seconds.observe(seconds)
@@ -775,15 +815,16 @@ class Recorder:
                     self.metrics.recording_render_errors.labels(job.endpoint).inc()
         elif kind == "failed":
             _, rid, reason, day = event
+            self._dirty_days.add(day)
             job = self._finish(rid, status="failed", error=reason)
             if job is not None:
-                self._dirty_days.add(day)
                 self.metrics.recordings_failed.labels(job.endpoint, "render").inc()
         self._update_health()
 
     def _finish(self, rid: str, **changes: Any) -> _Job | None:
         with self._lock:
-            job = self._sent.pop(rid, None)
+            lane = self._sent.pop(rid, None)
+            job = lane.outstanding.pop(rid) if lane is not None else None
         if job is None:
             return None  # a duplicate report (after a writer restart)
         self._window.release()
@@ -802,7 +843,16 @@ class Recorder:
 
     # ------------------------------------------------------------------ retention
 
-    def _maintain(self) -> None:
+    def _maintain(self, wait: bool = False) -> None:
+        """Recovery after a directory fault, and retention (one collector at a time)."""
+        if not self._maintenance.acquire(blocking=wait):
+            return
+        try:
+            self._maintain_locked()
+        finally:
+            self._maintenance.release()
+
+    def _maintain_locked(self) -> None:
         self._last_maintenance = time.monotonic()
         if not self._recovered and not self._stopping:
             try:
@@ -1266,8 +1316,12 @@ def _append_index(
         separators=(",", ":"),
     )
     (root / day).mkdir(exist_ok=True)
-    with open(root / day / INDEX_FILE, "a", encoding="utf-8") as f:
-        f.write(line + "\n")
+    # One write() of one short line with O_APPEND: concurrent writers never interleave.
+    fd = os.open(root / day / INDEX_FILE, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        _write_all(fd, (line + "\n").encode())
+    finally:
+        os.close(fd)
 
 
 class _Dropped(Exception):

@@ -32,9 +32,10 @@ ours, boxes take half sizes as ours. Shapes Rerun has no primitive for (cones, h
 disks, rounded boxes and cylinders, anything under a ``linear`` map) become triangle meshes:
 the convex hull (scipy) of points sampled on the shape and mapped to the world frame.
 
-Blueprints are built once per layout and logged as the bytes of a blueprint file
-(``log_file_from_contents``): ``send_blueprint`` per recording leaks two threads and ~0.5 MiB
-each (measured with rerun-sdk 0.41: +400 threads per 200 recordings).
+Blueprints are built and decoded once per layout and their chunks sent into each recording
+(see :class:`_Layout`): ``rr.send_blueprint`` per recording leaks two threads and ~0.5 MiB each
+(measured with rerun-sdk 0.41: +400 threads per 200 recordings), and logging the blueprint
+file's bytes decoded it again every time.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
 from scipy.spatial import ConvexHull, QhullError
 
 from core.asrs.cycle_time import AxisTravel
@@ -148,9 +150,7 @@ def begin(
                     ),
                     static=True,
                 )
-        rec.log_file_from_contents(
-            "blueprint.rbl", blueprint_bytes(blueprint_key(endpoint, request, response))
-        )
+        _send_blueprint(rec, blueprint_key(endpoint, request, response))
     except BaseException:
         rec.disconnect()
         raise
@@ -1440,7 +1440,46 @@ _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "simulate": _blueprint_simulate,
     "other": _blueprint_other,
 }
-_BLUEPRINT_CACHE: dict[str, bytes] = {}
+
+
+class _Layout:
+    """A pre-built blueprint: its chunks, decoded once, and the blueprint stream they go through.
+
+    Per recording, the chunks are sent through the layout's one blueprint stream into a fresh
+    in-memory sink, and its messages are then handed to the recording (``send_blueprint``
+    binding). That costs the encoding only: logging the ``.rbl`` bytes with
+    ``log_file_from_contents`` decoded the whole file again for every recording (3.2 ms of an
+    8.6 ms ``/plan`` recording, rerun-sdk 0.41), and ``rr.send_blueprint`` builds a new
+    blueprint stream each time (two threads and ~0.5 MiB never freed, per recording).
+    """
+
+    def __init__(self, blueprint: rrb.Blueprint) -> None:
+        fd, tmp = tempfile.mkstemp(suffix=".rbl", prefix="asrs-blueprint-")
+        os.close(fd)
+        try:
+            blueprint.save(APP_ID, tmp)
+            reader = RrdReader(tmp)
+            (store,) = reader.blueprints()
+            self.chunks = list(reader.stream(store=store))
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self.stream = rr.RecordingStream._from_native(
+            rr.bindings.new_blueprint(
+                application_id=APP_ID,
+                make_default=False,
+                make_thread_default=False,
+                default_enabled=True,
+            )
+        )
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        storage = rr.bindings.memory_recording(self.stream.to_native())
+        rr.send_chunks(self.chunks, recording=self.stream)
+        rr.bindings.send_blueprint(storage, True, True, recording=rec.to_native())
+
+
+_LAYOUTS: dict[str, _Layout] = {}
 
 
 def blueprint_key(endpoint: str, request: dict[str, Any], response: dict[str, Any]) -> str:
@@ -1462,21 +1501,12 @@ def blueprint_key(endpoint: str, request: dict[str, Any], response: dict[str, An
     return "other"
 
 
-def blueprint_bytes(key: str) -> bytes:
-    """The ``.rbl`` bytes of a layout, built once per process (writer thread only)."""
-    data = _BLUEPRINT_CACHE.get(key)
-    if data is None:
-        fd, tmp = tempfile.mkstemp(suffix=".rbl", prefix="asrs-blueprint-")
-        os.close(fd)
-        try:
-            _BLUEPRINTS[key]().save(APP_ID, tmp)
-            with open(tmp, "rb") as f:
-                data = f.read()
-        finally:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        _BLUEPRINT_CACHE[key] = data
-    return data
+def _send_blueprint(rec: rr.RecordingStream, key: str) -> None:
+    """Embed the layout ``key`` in ``rec``, made active and default (writer thread only)."""
+    layout = _LAYOUTS.get(key)
+    if layout is None:
+        layout = _LAYOUTS[key] = _Layout(_BLUEPRINTS[key]())
+    layout.send(rec)
 
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--live"]:

@@ -51,3 +51,10 @@ class Settings(BaseSettings):
         description="Where recordings are rendered: a child process (its own core and GIL) or a "
         "thread of the server (used by tests that inject faults).",
     )
+    recording_writers: int = Field(
+        2,
+        ge=1,
+        le=16,
+        description="Writer processes rendering recordings side by side (rendering is CPU-bound; "
+        "one per core keeps up with the most). The thread writer is always one.",
+    )

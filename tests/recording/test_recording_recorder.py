@@ -64,7 +64,7 @@ class Gate:
         real = recording.begin
 
         def gated(*args, **kwargs):
-            if threading.current_thread() is recorder._writer.worker:
+            if threading.current_thread() is recorder._lanes[0].handle.worker:
                 self.entered.set()
                 self.event.wait(30)
                 if fail_when_opened:
@@ -101,21 +101,27 @@ def test_kept_entries_become_complete_files_and_the_spool_empties(tmp_path):
         r.stop()
 
 
-def test_the_writer_process_renders_and_is_restarted_when_killed(tmp_path):
-    r = make(tmp_path, recording_writer="process")
+def test_writer_processes_render_side_by_side_and_a_killed_one_is_restarted(tmp_path):
+    r = make(tmp_path, recording_writer="process", recording_writers=2)
     r.start()
     try:
         first = [rid() for _ in range(5)]
         assert [r.submit("echo", i, REQ, RESP) for i in first] == ["kept"] * 5
         assert r.wait_idle(60)
-        victim = r._writer.worker
-        assert victim.pid != os.getpid()
+        victim, other = (lane.handle.worker for lane in r._lanes)
+        assert len({victim.pid, other.pid, os.getpid()}) == 3
         ids = [rid() for _ in range(120)]
         assert [r.submit("echo", i, REQ, RESP) for i in ids] == ["kept"] * 120
-        victim.kill()  # SIGKILL the writer mid-backlog
+        # both writers have work in hand (the feeder picks the one with fewer jobs)
+        assert wait_until(lambda: all(lane.outstanding for lane in r._lanes) or r.idle())
+        victim.kill()  # SIGKILL one writer mid-backlog
         assert r.wait_idle(120)
-        assert r._writer.worker.pid != victim.pid
+        assert r._lanes[0].handle.worker.pid != victim.pid
+        assert r._lanes[1].handle.worker is other and other.poll() is None
         assert all(rrd.is_complete(rrd_path(r, i)) for i in first + ids)
+        assert sample(r, "asrs_recordings_written_total", endpoint="echo") == 125
+        index = (rrd_path(r, ids[0]).parent / INDEX_FILE).read_text().splitlines()
+        assert {json.loads(line)["id"] for line in index} == set(first + ids)  # no torn lines
         assert wait_until(lambda: r.ready()[0])
     finally:
         r.stop()
@@ -188,7 +194,7 @@ def test_a_restart_renders_what_the_spool_holds(tmp_path, monkeypatch):
         assert sample(second, "asrs_recordings_written_total", endpoint="echo") == 10
         assert spool_bytes(second) == 0
     finally:
-        first._writer.abort_event.set()
+        first._lanes[0].handle.abort_event.set()
         gate.open()
         second.stop()
         first.stop(timeout=5)
@@ -448,7 +454,7 @@ def test_disabled_recorder_records_nothing(tmp_path):
     try:
         assert r.submit("echo", rid(), REQ, RESP) == "disabled"
         assert r.ready() == (True, "disabled")
-        assert r._writer is None
+        assert r._lanes == []
     finally:
         r.stop()
 

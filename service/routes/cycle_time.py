@@ -20,8 +20,8 @@ from schemas.cycle_time import (
     Throughput,
 )
 from schemas.warehouse import Location, RackFace
-from service.deps import RecorderDep, record_and_respond
-from service.recorder import Recorder
+from service.deps import RecorderDep, open_recording, record_and_respond
+from service.recorder import Ticket
 
 #: Requests with up to this many jobs are computed on the event loop.
 INLINE_JOBS = 200
@@ -62,12 +62,13 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
 async def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
     # well under a millisecond without many jobs: less than the hop to the thread pool
-    if len(body.jobs) <= INLINE_JOBS:
-        return _cycle_time(body, request, recorder)
-    return await run_in_threadpool(_cycle_time, body, request, recorder)
+    with open_recording(request, recorder, "cycle-time", body) as ticket:
+        if len(body.jobs) <= INLINE_JOBS:
+            return _cycle_time(body, request, ticket)
+        return await run_in_threadpool(_cycle_time, body, request, ticket)
 
 
-def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) -> Response:
+def _cycle_time(body: CycleTimeRequest, request: Request, ticket: Ticket) -> Response:
     if body.warehouse:
         w: Warehouse | None = request.app.state.warehouse
         length, height = w.length, w.height
@@ -128,4 +129,4 @@ def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) ->
         ],
         jobs_total_time=result.jobs_total_time,
     )
-    return record_and_respond(request, recorder, "cycle-time", body, out)
+    return record_and_respond(request, ticket, out)

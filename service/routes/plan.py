@@ -14,8 +14,8 @@ from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
 from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
-from service.deps import RecorderDep, record_and_respond
-from service.recorder import Recorder
+from service.deps import RecorderDep, open_recording, record_and_respond
+from service.recorder import Ticket
 
 router = APIRouter(tags=["plan"])
 
@@ -130,12 +130,13 @@ async def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Re
     # much again (bench/bench_plan.py), so light plans run inline and only large samplings
     # and clearance checks, which could hold the event loop for tens of milliseconds, go to
     # the pool.
-    if _light(body):
-        return _plan(body, request, recorder)
-    return await run_in_threadpool(_plan, body, request, recorder)
+    with open_recording(request, recorder, "plan", body) as ticket:
+        if _light(body):
+            return _plan(body, request, ticket)
+        return await run_in_threadpool(_plan, body, request, ticket)
 
 
-def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
+def _plan(body: PlanRequest, request: Request, ticket: Ticket) -> Response:
     warehouse = request.app.state.warehouse
     axes = _axes(body, warehouse)
     result = plan_trapezoid(
@@ -157,4 +158,4 @@ def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
     if body.clearance:
         clearance = crane_clearance(warehouse, result)
         out["clearance"] = ClearanceOut(**dataclasses.asdict(clearance)).model_dump()
-    return record_and_respond(request, recorder, "plan", body, out)
+    return record_and_respond(request, ticket, out)

@@ -3,13 +3,13 @@
 Two uvicorn servers (one worker each) run side by side on loopback, identical except for
 ``ASRS_RECORDING_ENABLED``; the load generator is an httpx async client in this process.
 
-1. **Latency at a load the writer keeps up with**: open-loop ``POST /plan`` at a fixed rate,
+1. **Latency at a load the writers keep up with**: open-loop ``POST /plan`` at a fixed rate,
    rounds alternating between the two servers (the recording server's backlog is drained
    before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio.
 2. **Sustained rate**: open-loop load at increasing rates on the recording server; the
-   sustained rate is the highest at which the writer keeps up (recordings written per second
+   sustained rate is the highest at which the writers keep up (recordings written per second
    equal to the rate, the backlog does not grow). Then closed-loop load at full speed on both
-   servers: HTTP throughput on vs off, and what the writer manages while the HTTP side takes
+   servers: HTTP throughput on vs off, and what the writers manage while the HTTP side takes
    all the CPU it can.
 3. **Burst**: 2,000 requests at full speed; every acknowledged recording is then read back
    (footer found), and the time from the last response to an empty backlog is reported.
@@ -41,9 +41,9 @@ BODY = {  # a typical crane move: 2 axes, 101 samples (the default)
     "synchronization": "time",
 }
 RATE = 50.0  # [req/s] open-loop rate of part 1
-ROUNDS = 3
+ROUNDS = 6
 ROUND_SECONDS = 4.0
-STEPS = (60.0, 90.0, 120.0, 150.0)  # [req/s] offered rates of part 2
+STEPS = (60.0, 90.0, 120.0, 150.0, 180.0)  # [req/s] offered rates of part 2
 STEP_SECONDS = 6.0
 SUSTAIN_SECONDS = 6.0
 CONCURRENCY = 16
@@ -174,7 +174,7 @@ def main() -> None:
         p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
         p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
 
-        # 2. sustained: offered rates; the writer keeps up when written/s ~ rate
+        # 2. sustained: offered rates; the writers keep up when written/s ~ rate
         steps = []
         for rate in STEPS:
             wait_drained(on_base)
@@ -230,9 +230,10 @@ def main() -> None:
     print("## Recording: overhead on the request path, writer throughput, burst\n")
     print(
         "Two uvicorn servers (1 worker each), identical but for `ASRS_RECORDING_ENABLED`, on "
-        "loopback; `POST /plan` with 2 axes and 101 samples; httpx async load generator in the "
-        "same machine. Machine noise: the figures that matter are the ratios, measured side by "
-        "side in this run (the load generator shares the 2 cores).\n"
+        "loopback, the recording one with its default 2 writer processes "
+        "(`ASRS_RECORDING_WRITERS`); `POST /plan` with 2 axes and 101 samples; httpx async "
+        "load generator in the same machine. Machine noise: the figures that matter are the "
+        "ratios, measured side by side in this run (the load generator shares the 2 cores).\n"
     )
     print("| measure | recording on | recording off | ratio on/off | target |")
     print("|---|---|---|---|---|")
@@ -250,7 +251,7 @@ def main() -> None:
         f"| {http_on:.0f} req/s | {http_off:.0f} req/s | {http_on / http_off:.2f} | |"
     )
     print(
-        f"| sustained recordings per second (highest offered rate the writer kept up with, "
+        f"| sustained recordings per second (highest offered rate the writers kept up with, "
         f"of {', '.join(f'{r:.0f}' for r in STEPS)} req/s) | **{sustained:.0f} /s** | | "
         f"| ≥ {TARGET_RATE:.0f} /s |"
     )
@@ -262,7 +263,7 @@ def main() -> None:
         print(f"| {rate:.0f} | {written:.0f} | {backlog:.0f} of {n} |")
     print()
     print(
-        f"At full HTTP speed the writer wrote {written_rate:.0f} recordings/s while the server "
+        f"At full HTTP speed the writers wrote {written_rate:.0f} recordings/s while the server "
         f"answered {http_on:.0f} req/s (they share 2 cores with the load generator); the "
         f"{backlog_end:.0f} entries left (spooled, durable) drained in {drain_sustain:.1f} s "
         f"({drain_rate:.0f} /s with the HTTP side idle).\n"

@@ -9,7 +9,7 @@ import orjson
 from fastapi import Depends, Request, Response
 from pydantic import BaseModel
 
-from service.recorder import Recorder, Ticket
+from service.recorder import Recorder
 
 _RECORDING_FIELDS = {"recording_id", "recording"}
 
@@ -43,16 +43,14 @@ def encode_result(result: BaseModel | Mapping[str, Any]) -> bytes:
     )
 
 
-def open_recording(request: Request, recorder: Recorder, endpoint: str, body: BaseModel) -> Ticket:
-    """Start the request's recording before the route computes (a ``with`` block: it is
-    withdrawn if the route raises). Its request line is fsynced while the route works."""
-    return recorder.open(endpoint, request_id(request), body.__pydantic_serializer__.to_json(body))
-
-
 def record_and_respond(
-    request: Request, ticket: Ticket, result: BaseModel | Mapping[str, Any]
+    request: Request,
+    recorder: Recorder,
+    endpoint: str,
+    body: BaseModel,
+    result: BaseModel | Mapping[str, Any],
 ) -> Response:
-    """Finish the recording with the result and answer with the same bytes.
+    """Hand the request and its result to the recorder and answer with the same bytes.
 
     The result is encoded once: those bytes go to the recorder's spool and, with the recording
     fields put in front, to the client. When the recording is kept, the response carries
@@ -62,7 +60,10 @@ def record_and_respond(
     """
     rid = request_id(request)
     payload = encode_result(result)
-    state = ticket.finish(payload)
+    if getattr(recorder, "enabled", True):
+        state = recorder.submit(endpoint, rid, body.__pydantic_serializer__.to_json(body), payload)
+    else:
+        state = "disabled"
     kept = state == "kept"
     head = b'{"recording_id":%s,"recording":"%s"' % (
         b'"%s"' % rid.encode() if kept else b"null",

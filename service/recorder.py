@@ -1,21 +1,13 @@
-"""The durable recorder: a spool the request path appends to, and writers that own Rerun.
+"""The durable recorder: a spool the request path appends to, and one writer that owns Rerun.
 
 How a recording travels (SPEC §9, NOTES.md "durable recorder"):
 
-1. **Request thread**: when the route starts (:meth:`Recorder.open`, from
-   ``service.deps.open_recording``), the request, as JSON, becomes a line appended to the
-   active spool segment ``<recordings_dir>/.spool/<seq>.jsonl``, and the fsync helper process
-   (``service.spool_sync``) is asked to ``fdatasync`` it while the route computes. At the end
-   (``Ticket.finish``) the response becomes a second line (same id), and the request thread
-   waits until the helper reports the request line durable (usually it already has; without
-   the helper it fsyncs itself, concurrent requests sharing one sync). Only then does the
-   response say ``"kept"``. From that moment the entry survives a SIGKILL (both lines are in
-   the page cache) and a power loss (the request line is on disk; the helper fsyncs the
-   response line right after, and should a power loss take it, the writer recomputes the
-   response from the request: ``service.replay``). A route that raises withdraws its entry
-   with a cancel line. Nothing here touches Rerun. Past ``spool_max_bytes`` the answer is
-   ``"dropped"``; a disk error or a faulted writer gives ``"failed"``. Each outcome has a
-   counter; the request itself never fails. (:meth:`Recorder.submit` does both steps at once.)
+1. **Request thread** (:meth:`Recorder.submit`): the request and response, as JSON, become one
+   line appended to the active spool segment ``<recordings_dir>/.spool/<seq>.jsonl`` and
+   ``fdatasync``-ed (concurrent requests share one sync: group commit). Only then does the
+   response say ``"kept"``: from that moment the entry survives a SIGKILL. Nothing here touches
+   Rerun. Past ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer
+   gives ``"failed"``. Each outcome has a counter; the request itself never fails.
 2. **Writers** (the only code that calls Rerun, through :func:`service.recording.render`):
    ``recording_writers`` child processes by default (each its own interpreter: rendering costs
    the request threads neither the GIL nor their core, and the writers render side by side),
@@ -29,12 +21,14 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    catalog and the metrics. A writer process that dies is restarted and given its unfinished
    jobs again.
 3. **Compaction**: when every entry of a spool segment is rendered, the touched directories and
-   indexes are fsynced and the segment is emptied (the active one is truncated, older ones
-   deleted), so the spool stays near zero bytes whenever the writer keeps up.
+   indexes are fsynced and the segment is emptied: a retired one is deleted at once, the
+   active one is truncated at the next maintenance tick (each second) or past
+   ``_COMPACT_BYTES``, so the spool stays small whenever the writers keep up, and the disk
+   sees two extra fsyncs a second rather than two per request.
 4. **Recovery** (:meth:`Recorder.start`): stale temporary files are removed, the day
    directories are scanned into the catalog, and every spool entry without a finished ``.rrd``
-   (and not cancelled) is queued again. A torn last line (a SIGKILL mid-append) does not parse
-   and is skipped; such an entry was never acknowledged. New entries go to a new segment.
+   is queued again. A torn last line (a SIGKILL mid-append) does not parse and is skipped; such
+   an entry was never acknowledged. New entries always go to a new segment.
 5. **Faults**: a disk error while writing keeps the entry and retries with back-off (the spool
    still holds it), a Rerun error is retried a few times and then the entry is given up as
    ``failed``. While the writer is faulted, new requests are answered ``"failed"`` (no promise
@@ -42,11 +36,10 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
 6. **Retention**: the collector deletes the oldest recordings past ``retention_max_bytes`` and
    those older than ``retention_max_age_days``.
 
-Threads of the server: the request threads (``open``/``finish``, the catalog reads of the
-routes), the feeder and the collectors; processes: the writers and the fsync helper. ``_lock``
-guards the spool, the catalog has its own lock, and Rerun is used by the writers only, each
-from one thread (``flush_and_cleanup_orphaned_recordings`` deadlocked when called from several
-threads).
+Threads of the server: the request threads (``submit``, the catalog reads of the routes), the
+feeder and the collectors. ``_lock`` guards the spool, the catalog has its own lock, and Rerun
+is used by the writers only, each from one thread (``flush_and_cleanup_orphaned_recordings``
+deadlocked when called from several threads).
 """
 
 from __future__ import annotations
@@ -73,7 +66,6 @@ from typing import Any
 
 import pydantic_core
 
-from service import spool_sync
 from service.metrics import Metrics
 from service.settings import Settings
 
@@ -86,12 +78,12 @@ _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]{0,31}$")
 SPOOL_DIR = ".spool"
 INDEX_FILE = "index.jsonl"
 _SEGMENT = re.compile(r"^(\d{12})\.jsonl$")
-#: Spool lines: 2 = a request line (``"request"``), later its response line (``"response"``,
-#: same id) or a cancel line (``"cancel": true``); 1 (older) = both in one line.
-_SPOOL_FORMAT = 2
+_SPOOL_FORMAT = 1
 
 #: Largest spool segment before a new one is started (older ones are deleted once rendered).
 _SEGMENT_MAX_BYTES = 64 * 1024 * 1024
+#: Rendered spool bytes that get the active segment emptied at once (else: each second).
+_COMPACT_BYTES = 4 * 1024 * 1024
 #: [s] back-off between retries of a faulted write, and the probe period while faulted.
 _RETRY_DELAYS = (0.1, 0.25, 0.5, 1.0, 2.0)
 #: Rerun (non-disk) errors on one entry before it is given up as failed.
@@ -276,89 +268,20 @@ class _Segment:
     synced: int = 0
     sync_lock: threading.Lock = field(default_factory=threading.Lock)
 
-    @property
-    def number(self) -> int:
-        return int(self.path.name[:12])
 
-
-@dataclass(frozen=True)
-class _Line:
-    """Where one spool line is: its segment, byte offset and length."""
-
+@dataclass(frozen=True, eq=False)
+class _Job:
+    id: str
+    endpoint: str
+    created_ns: int
     segment: _Segment
     offset: int
     length: int
 
-    def wire(self) -> tuple[str, int, int]:
-        return (str(self.segment.path), self.offset, self.length)
-
-
-@dataclass(frozen=True, eq=False)
-class _Job:
-    """One recording to render: its request line and its response line (the same line for a
-    one-line entry; ``None`` when the response line was lost and must be recomputed)."""
-
-    id: str
-    endpoint: str
-    created_ns: int
-    request: _Line
-    response: _Line | None
-    #: Every spool line the entry holds until it is rendered (each counts in its segment).
-    lines: tuple[_Line, ...]
-
     def wire(self) -> tuple:
         """What the writer needs, as plain data (it may live in another process)."""
-        response = self.response.wire() if self.response is not None else None
-        return (self.id, self.endpoint, self.created_ns, self.request.wire(), response)
-
-
-class Ticket:
-    """A recording opened when a request starts (:meth:`Recorder.open`).
-
-    Its request line is in the spool and being fsynced in the background while the route
-    computes; :meth:`finish` appends the response line and returns the state for the response
-    once the request line is durable. :meth:`cancel` (or leaving the ``with`` block without
-    finishing, e.g. the route raised) withdraws it: no recording, no id in the answer.
-    """
-
-    def __init__(
-        self,
-        recorder: Recorder | None,
-        endpoint: str,
-        rid: str,
-        state: str,
-        created_ns: int = 0,
-        line: _Line | None = None,
-        seq: int = 0,
-        token: int = 0,
-    ) -> None:
-        self.recorder = recorder
-        self.endpoint = endpoint
-        self.id = rid
-        self.state = state  # "open" until finished: then "kept", "dropped", "failed", ...
-        self.created_ns = created_ns
-        self.line = line
-        self.seq = seq  # the request line's number in its segment (for a local fsync)
-        self.token = token  # the fsync helper's token for it (0: none)
-
-    def finish(self, response: dict[str, Any] | bytes) -> str:
-        """Append the response and wait for the request line's fsync: the recording state."""
-        if self.state == "open":
-            assert self.recorder is not None
-            self.state = self.recorder._close(self, response)
-        return self.state
-
-    def cancel(self) -> None:
-        if self.state == "open":
-            assert self.recorder is not None
-            self.recorder._cancel(self)
-            self.state = "cancelled"
-
-    def __enter__(self) -> Ticket:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.cancel()
+        return (self.id, self.endpoint, self.created_ns, str(self.segment.path), self.offset,
+                self.length)  # fmt: skip
 
 
 class _Lane:
@@ -416,8 +339,7 @@ class Recorder:
         self._lanes_running = 0
         self._exited = threading.Event()
         self._maintenance = threading.Lock()
-        self._backlog = 0  # entries kept and not rendered yet (guarded by _lock)
-        self._fsyncer: _FsyncLink | None = None
+        self._days_lock = threading.Lock()
         self._dirty_days: set[str] = set()
         self._last_maintenance = 0.0
         self.metrics.recorder_healthy.set(0)
@@ -453,10 +375,6 @@ class Recorder:
             for k in range(self.writers)
         ]
         self._lanes_running = len(self._lanes)
-        try:
-            self._fsyncer = _FsyncLink.start(self.spool_dir)
-        except OSError as exc:  # the request threads fsync themselves
-            log.warning("spool fsync helper did not start (%s); fsyncing in the requests", exc)
         self._feeder = threading.Thread(target=self._feed, name="recording-feeder", daemon=True)
         self._feeder.start()
         for lane in self._lanes:
@@ -491,8 +409,6 @@ class Recorder:
             for thread in (self._feeder, *(lane.collector for lane in self._lanes)):
                 if thread is not None:
                     thread.join(5.0)
-        if self._fsyncer is not None:
-            self._fsyncer.close()
         with self._lock:
             for seg in self._segments:
                 seg.closed = True
@@ -516,7 +432,8 @@ class Recorder:
 
     def backlog(self) -> int:
         """Entries accepted but not rendered yet."""
-        return self._backlog
+        with self._lock:
+            return sum(seg.pending for seg in self._segments)
 
     def idle(self) -> bool:
         """True when every accepted entry is rendered (or given up)."""
@@ -540,175 +457,117 @@ class Recorder:
         request: dict[str, Any] | bytes,
         response: dict[str, Any] | bytes,
     ) -> str:
-        """Record a request and its response in one go (:meth:`open` then ``finish``)."""
-        with self.open(endpoint, request_id, request) as ticket:
-            return ticket.finish(response)
+        """Append the entry to the spool durably; never raises, never touches Rerun.
 
-    def open(self, endpoint: str, request_id: str, request: dict[str, Any] | bytes) -> Ticket:
-        """Start a request's recording: append its request line, fsync it in the background.
-
-        Never raises, never touches Rerun. ``request`` is a JSON-ready dict, or its JSON text
-        already encoded (one line: the spool then reuses those bytes as they are). The ticket's
-        ``finish(response)`` gives the state for the response: ``"kept"``, ``"dropped"``,
-        ``"failed"`` or ``"disabled"``.
-
-        Why two lines: the request line's fsync (0.4-0.7 ms on a virtual disk) runs while the
-        route computes, instead of after it. The response line is written before the answer
-        (a SIGKILL cannot lose it: it is in the page cache) and fsynced right after; if a power
-        loss takes it anyway, the writer recomputes the response from the durable request.
+        ``request`` and ``response`` are JSON-ready dicts, or their JSON text already encoded
+        (one line, as the route sends it: the spool then reuses those bytes as they are).
         """
         if not self.enabled:
-            return Ticket(None, endpoint, request_id, "disabled")
+            return "disabled"
         label = endpoint if _ENDPOINT.match(endpoint) else "invalid"
         if self._fault is not None or not self._started or self._stopped:
             self.metrics.recordings_failed.labels(label, "recorder").inc()
-            return Ticket(None, endpoint, request_id, "failed")
+            return "failed"
         if not RECORDING_ID.match(request_id) or label == "invalid":
             log.error(
                 "refusing to record %r / %r: bad request id or endpoint", endpoint, request_id
             )
             self.metrics.recordings_failed.labels(label, "spool").inc()
-            return Ticket(None, endpoint, request_id, "failed")
+            return "failed"
         created_ns = time.time_ns()
-        head = {"v": _SPOOL_FORMAT, "id": request_id, "endpoint": endpoint}
-        head["created_ns"] = created_ns
         try:
-            line = self._encode(head, "request", request)
+            line = self._encode(endpoint, request_id, created_ns, request, response)
         except (TypeError, ValueError, pydantic_core.PydanticSerializationError) as exc:
-            log.error("recording %s: request not JSON-encodable: %s", request_id, exc)
+            log.error("recording %s: request/response not JSON-encodable: %s", request_id, exc)
             self.metrics.recordings_failed.labels(label, "spool").inc()
-            return Ticket(None, endpoint, request_id, "failed")
+            return "failed"
         try:
             seg, offset, seq = self._append(line)
         except _Dropped:
             self.metrics.recordings_dropped.labels(label).inc()
-            return Ticket(None, endpoint, request_id, "dropped")
+            return "dropped"
         except OSError as exc:
             log.error("recording %s: spool append failed: %s", request_id, exc)
             self.metrics.recordings_failed.labels(label, "spool").inc()
-            return Ticket(None, endpoint, request_id, "failed")
-        token = self._fsyncer.send(seg.number) if self._fsyncer is not None else 0
-        line_at = _Line(seg, offset, len(line))
-        return Ticket(self, endpoint, request_id, "open", created_ns, line_at, seq, token)
-
-    def _close(self, ticket: Ticket, response: dict[str, Any] | bytes) -> str:
-        """``Ticket.finish``: the response line, the request line's fsync, then the writer."""
-        request = ticket.line
-        assert request is not None
-        endpoint, rid = ticket.endpoint, ticket.id
-        head = {"v": _SPOOL_FORMAT, "id": rid}
-        try:
-            line = self._encode(head, "response", response)
-        except (TypeError, ValueError, pydantic_core.PydanticSerializationError) as exc:
-            log.error("recording %s: response not JSON-encodable: %s", rid, exc)
-            self._cancel(ticket)
-            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
         try:
-            seg, offset, _ = self._append(line)
-        except (_Dropped, OSError) as exc:
-            self._cancel(ticket)
-            if isinstance(exc, _Dropped):
-                self.metrics.recordings_dropped.labels(endpoint).inc()
-                return "dropped"
-            log.error("recording %s: spool append failed: %s", rid, exc)
-            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
-            return "failed"
-        answer = _Line(seg, offset, len(line))
-        if self._fsyncer is not None:
-            self._fsyncer.send(seg.number)  # the response line: durable right after the answer
-        try:
-            # the helper fsynced the request line while the route computed; if it cannot
-            # say so (gone, or its fsync failed), sync here, which also reports the error
-            if self._fsyncer is None or not self._fsyncer.wait(ticket.token):
-                self._sync(request.segment, ticket.seq)
+            self._sync(seg, seq)
         except OSError as exc:
-            log.error("recording %s: spool fsync failed: %s", rid, exc)
+            log.error("recording %s: spool fsync failed: %s", request_id, exc)
             with self._lock:
-                for part in (request, answer):
-                    part.segment.pending -= 1
-                    self._retire(part.segment)
-                    self._release(part.segment)
-            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
+                seg.pending -= 1
+                self._retire(seg)
+                self._release(seg)
+            self.metrics.recordings_failed.labels(label, "spool").inc()
             return "failed"
-        self.catalog.put(Entry(rid, endpoint, ticket.created_ns, "pending"))
+        self.catalog.put(Entry(request_id, endpoint, created_ns, "pending"))
         with self._lock:
-            self._backlog += 1
-            self._release(request.segment)
-            self._release(answer.segment)
-        self._queue.put(_Job(rid, endpoint, ticket.created_ns, request, answer, (request, answer)))
+            self._release(seg)
+        self._queue.put(_Job(request_id, endpoint, created_ns, seg, offset, len(line)))
         self.metrics.recordings_kept.labels(endpoint).inc()
         self.metrics.recording_backlog.inc()
         return "kept"
 
-    def _cancel(self, ticket: Ticket) -> None:
-        """Withdraw an opened recording: a cancel line, and its request line is done."""
-        request = ticket.line
-        assert request is not None
-        line = self._encode({"v": _SPOOL_FORMAT, "id": ticket.id}, "cancel", True)
-        with self._lock:
-            try:
-                seg, _, _ = self._append_locked(line, cap=False)
-            except OSError:
-                seg = None  # recovery then recomputes it, and the replay's error is recorded
-            else:
-                seg.pending -= 1  # the cancel line itself is done once written
-                if self._fsyncer is not None:
-                    self._fsyncer.send(seg.number)
-                self._release(seg)
-            request.segment.pending -= 1
-            self._release(request.segment)
-
     @staticmethod
-    def _encode(head: dict[str, Any], key: str, part: dict[str, Any] | bytes | bool) -> bytes:
-        """One spool line: ``head`` with ``key`` set to ``part``.
+    def _encode(
+        endpoint: str,
+        rid: str,
+        created_ns: int,
+        request: dict[str, Any] | bytes,
+        response: dict[str, Any] | bytes,
+    ) -> bytes:
+        head = {"v": _SPOOL_FORMAT, "id": rid, "endpoint": endpoint, "created_ns": created_ns}
 
-        pydantic-core's serializer: ~5x faster than json.dumps on float-heavy bodies, and this
-        runs on the request path. NaN/inf (never in a response) would be written as JSON5-style
-        constants, which json.loads reads back. Bytes the route already encoded are spliced in
-        as they are: a large /plan response is encoded once, for the client and the spool.
-        """
-        if isinstance(part, bytes | bytearray | memoryview):
-            text = bytes(part)
-            if b"\n" in text or not text.startswith(b"{"):
-                raise ValueError("pre-encoded JSON must be one object on one line")
-        else:
-            text = pydantic_core.to_json(part, inf_nan_mode="constants")
-        return b"".join((pydantic_core.to_json(head)[:-1], b',"%s":' % key.encode(), text, b"}\n"))
+        # pydantic-core's serializer: ~5x faster than json.dumps on float-heavy bodies, and this
+        # runs on the request path. NaN/inf (never in a response) would be written as JSON5-style
+        # constants, which json.loads reads back. Bytes the route already encoded are spliced
+        # in as they are: a large /plan response is encoded once, for the client and the spool.
+        def text(part: dict[str, Any] | bytes) -> bytes:
+            if isinstance(part, bytes | bytearray | memoryview):
+                raw = bytes(part)
+                if b"\n" in raw or not raw.startswith(b"{"):
+                    raise ValueError("pre-encoded JSON must be one object on one line")
+                return raw
+            return pydantic_core.to_json(part, inf_nan_mode="constants")
+
+        return b"".join(
+            (
+                pydantic_core.to_json(head)[:-1],
+                b',"request":',
+                text(request),
+                b',"response":',
+                text(response),
+                b"}\n",
+            )
+        )
 
     def _append(self, line: bytes) -> tuple[_Segment, int, int]:
         with self._lock:
-            return self._append_locked(line)
-
-    def _append_locked(self, line: bytes, cap: bool = True) -> tuple[_Segment, int, int]:
-        """Write one line to the active segment (caller holds ``_lock``): the segment, the
-        line's offset and its sequence number there. The line counts as pending and in flight
-        until the caller releases it."""
-        if cap and self._spool_bytes + len(line) > self.settings.spool_max_bytes:
-            raise _Dropped
-        seg = self._active
-        if seg is None or seg.fd is None:
-            seg = self._new_segment()
-        offset = seg.size
-        try:
-            _write_all(seg.fd, line)
-        except OSError:
-            # A partial line would swallow the next one: cut it off, or retire the segment.
+            if self._spool_bytes + len(line) > self.settings.spool_max_bytes:
+                raise _Dropped
+            seg = self._active
+            if seg is None or seg.fd is None:
+                seg = self._new_segment()
+            offset = seg.size
             try:
-                os.ftruncate(seg.fd, offset)
+                _write_all(seg.fd, line)
             except OSError:
+                # A partial line would swallow the next one: cut it off, or retire the segment.
+                try:
+                    os.ftruncate(seg.fd, offset)
+                except OSError:
+                    self._retire(seg)
+                raise
+            seg.size += len(line)
+            self._spool_bytes += len(line)
+            seg.pending += 1
+            seg.inflight += 1
+            seg.written += 1
+            seq = seg.written
+            if seg.size >= _SEGMENT_MAX_BYTES:
                 self._retire(seg)
-            raise
-        seg.size += len(line)
-        self._spool_bytes += len(line)
-        seg.pending += 1
-        seg.inflight += 1
-        seg.written += 1
-        seq = seg.written
-        if seg.size >= _SEGMENT_MAX_BYTES:
-            self._retire(seg)
-        self.metrics.spool_bytes.set(self._spool_bytes)
-        return seg, offset, seq
+            self.metrics.spool_bytes.set(self._spool_bytes)
+            return seg, offset, seq
 
     @staticmethod
     def _sync(seg: _Segment, seq: int) -> None:
@@ -750,15 +609,42 @@ class Recorder:
         if seg.closed and seg.inflight == 0 and seg.fd is not None:
             os.close(seg.fd)
             seg.fd = None
-        self._compact(seg)
 
-    def _compact(self, seg: _Segment) -> None:
-        """Empty ``seg`` once all its entries are rendered (caller holds ``_lock``)."""
-        if seg.pending or seg.inflight:
+    def _compact(self, force: bool = False) -> None:
+        """Empty the spool segments whose entries are all rendered (caller must not hold
+        ``_lock``).
+
+        The renames and index lines of those entries are made durable first (the day indexes
+        and directories are fsynced, outside ``_lock``: requests keep appending meanwhile); a
+        segment that took new lines in between waits for the next round. Retired segments and
+        ones past ``_COMPACT_BYTES`` go at once, the active one only when ``force`` (each
+        maintenance tick): emptying it whenever the writers catch up, i.e. after nearly every
+        request at a moderate load, cost two fsyncs and a truncate per request, under the lock
+        the request path appends with, and competing with its fsync on the disk.
+        """
+        with self._lock:
+            todo = [
+                (seg, seg.written)
+                for seg in self._segments
+                if (seg.size or seg.closed) and not seg.pending and not seg.inflight
+                and (force or seg.closed or seg.size >= _COMPACT_BYTES)
+            ]  # fmt: skip
+        if not todo:
             return
-        if seg.size:
-            # The renames and index lines must be durable before their spool entries go.
-            self._sync_dirty_days()
+        try:
+            with self._days_lock:
+                self._sync_dirty_days()
+        except OSError as exc:
+            log.error("cannot sync the recordings' indexes (%s); the spool keeps them", exc)
+            return
+        with self._lock:
+            for seg, written in todo:
+                if not seg.pending and not seg.inflight and seg.written == written:
+                    self._empty(seg)
+            self.metrics.spool_bytes.set(self._spool_bytes)
+
+    def _empty(self, seg: _Segment) -> None:
+        """Delete a retired segment, truncate the active one (caller holds ``_lock``)."""
         if seg.closed:
             if seg.fd is not None:
                 os.close(seg.fd)
@@ -776,7 +662,6 @@ class Recorder:
                 return
             self._spool_bytes -= seg.size
             seg.size = 0
-        self.metrics.spool_bytes.set(self._spool_bytes)
 
     def _sync_dirty_days(self) -> None:
         for day in list(self._dirty_days):
@@ -827,19 +712,8 @@ class Recorder:
                 self.catalog.put(Entry(rid, endpoint, created_ns, "failed"))
 
     def _recover_spool(self) -> None:
-        """Queue every spooled entry without a finished file, across all segments.
-
-        A request line opens an entry, its response line (maybe in a later segment) completes
-        it, a cancel line withdraws it; a one-line entry (format 1) is complete by itself. An
-        entry whose response line is missing (a power loss before it reached the disk; a
-        SIGKILL cannot lose it) is queued anyway: the writer recomputes the response.
-        """
         names = sorted(p.name for p in self.spool_dir.iterdir() if _SEGMENT.match(p.name))
         known = {seg.path.name for seg in self._segments}
-        found: dict[str, list] = {}  # id -> [endpoint, created_ns, request line, response line]
-        pending = 0
-        cancelled: set[str] = set()
-        segments = []
         for name in names:
             self._next_seq = max(self._next_seq, int(name[:12]) + 1)
             if name in known:
@@ -848,67 +722,44 @@ class Recorder:
             data = path.read_bytes()
             seg = _Segment(path, None, size=len(data), closed=True)
             self._segments.append(seg)
-            segments.append(seg)
             self._spool_bytes += len(data)
             offset = 0
             for raw in data.splitlines(keepends=True):
-                self._parse_spooled(raw, _Line(seg, offset, len(raw)), found, cancelled)
+                job = self._parse_spooled(raw, seg, offset)
                 offset += len(raw)
-        for rid, (endpoint, created_ns, request, response) in found.items():
-            if rid in cancelled or request is None or endpoint is None:
-                continue  # withdrawn, or a response whose request line is gone: never kept
-            lines = (request,) if response is request else tuple(filter(None, (request, response)))
-            for line in lines:
-                line.segment.pending += 1
-            self.catalog.put(Entry(rid, endpoint, created_ns, "pending"))
-            self._queue.put(_Job(rid, endpoint, created_ns, request, response, lines))
-            pending += 1
-        with self._lock:
-            self._backlog += pending
-            for seg in segments:
-                self._compact(seg)
-        self.metrics.recording_backlog.set(self._backlog)
+                if job is None:
+                    continue
+                seg.pending += 1
+                self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
+                self._queue.put(job)
+        self._compact(force=True)
+        pending = self.backlog()
+        self.metrics.recording_backlog.set(pending)
         self.metrics.spool_bytes.set(self._spool_bytes)
         if pending:
             log.info("recovered %d spooled recording(s) to render", pending)
 
-    def _parse_spooled(
-        self, raw: bytes, line: _Line, found: dict[str, list], cancelled: set[str]
-    ) -> None:
+    def _parse_spooled(self, raw: bytes, seg: _Segment, offset: int) -> _Job | None:
         if not raw.endswith(b"\n"):
-            return  # torn last line: it was never fsynced, so never acknowledged
+            return None  # torn last line: it was never fsynced, so never acknowledged
         try:
             entry = json.loads(raw)
-            rid = entry["id"]
+            rid, endpoint, created_ns = entry["id"], entry["endpoint"], int(entry["created_ns"])
         except (ValueError, KeyError, TypeError):
-            log.warning("skipping an unreadable spool line in %s at byte %d", line.segment.path,
-                        line.offset)  # fmt: skip
-            return
+            log.warning("skipping an unreadable spool line in %s at byte %d", seg.path, offset)
+            return None
         if not (isinstance(rid, str) and RECORDING_ID.match(rid)):
-            return
-        if entry.get("cancel"):
-            cancelled.add(rid)
-            return
-        slot = found.setdefault(rid, [None, None, None, None])
-        if "request" in entry:
-            endpoint, created_ns = entry.get("endpoint"), entry.get("created_ns")
-            if not (isinstance(endpoint, str) and _ENDPOINT.match(endpoint)):
-                return
-            if not isinstance(created_ns, int):
-                return
-            known = self.catalog.get(rid)
-            if known is not None:
-                if known.endpoint == "unknown":  # killed between rename and index line
-                    self.catalog.update(rid, endpoint=endpoint, created_ns=created_ns)
-                    _append_index(
-                        self.root, known.day, rid, endpoint, created_ns, "kept", known.size
-                    )
-                    self._dirty_days.add(known.day)
-                cancelled.add(rid)  # rendered already
-                return
-            slot[0], slot[1], slot[2] = endpoint, created_ns, line
-        if "response" in entry:
-            slot[3] = line
+            return None
+        if not (isinstance(endpoint, str) and _ENDPOINT.match(endpoint)):
+            return None
+        known = self.catalog.get(rid)
+        if known is not None:
+            if known.endpoint == "unknown":  # killed between rename and index line
+                self.catalog.update(rid, endpoint=endpoint, created_ns=created_ns)
+                _append_index(self.root, known.day, rid, endpoint, created_ns, "kept", known.size)
+                self._dirty_days.add(known.day)
+            return None
+        return _Job(rid, endpoint, created_ns, seg, offset, len(raw))
 
     # ------------------------------------------------------------------ parent threads
 
@@ -1020,11 +871,8 @@ class Recorder:
         count(job)
         self.metrics.recording_backlog.dec()
         with self._lock:
-            self._backlog -= 1
-            for line in job.lines:
-                line.segment.pending -= 1
-            for seg in {id(line.segment): line.segment for line in job.lines}.values():
-                self._compact(seg)
+            job.segment.pending -= 1
+        self._compact()
         return job
 
     def _update_health(self) -> None:
@@ -1053,6 +901,7 @@ class Recorder:
             log.warning("recordings dir usable again: %s", self.root)
             self._dir_fault = None
             self._update_health()
+        self._compact(force=True)
         try:
             self._retention()
         except Exception:
@@ -1105,114 +954,6 @@ class Recorder:
 # ====================================================================== the writer
 
 
-class _FsyncLink:
-    """The recorder's end of the spool fsync helper process (see ``service.spool_sync``).
-
-    ``send`` costs the request thread one small pipe write; ``wait`` blocks (GIL released)
-    until the helper reports the token durable. One waiter at a time reads the replies and
-    wakes the others. ``wait`` is False when the helper cannot vouch for the token (it died,
-    or an fsync failed there): the caller then fsyncs itself, from then on always.
-    """
-
-    def __init__(self, proc: subprocess.Popen, to_helper: int, from_helper: int) -> None:
-        self.proc = proc
-        self._to = to_helper
-        self._from = from_helper
-        self._send_lock = threading.Lock()
-        self._replies = threading.Condition()
-        self._next = 0
-        self._durable = 0
-        self._reading = False
-        self._buffer = b""
-        self.usable = True
-
-    @classmethod
-    def start(cls, spool_dir: Path) -> _FsyncLink:
-        to_r, to_w = os.pipe()
-        from_r, from_w = os.pipe()
-        try:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "service.spool_sync", str(to_r), str(from_w),
-                 str(spool_dir)],
-                pass_fds=(to_r, from_w), env=_child_env(), stdin=subprocess.DEVNULL,
-            )  # fmt: skip
-        except OSError:
-            for fd in (to_r, to_w, from_r, from_w):
-                os.close(fd)
-            raise
-        os.close(to_r)
-        os.close(from_w)
-        return cls(proc, to_w, from_r)
-
-    def send(self, segment: int) -> int:
-        """A token covering everything written to ``segment`` so far (0: no helper)."""
-        if not self.usable:
-            return 0
-        with self._send_lock:
-            self._next += 1
-            token = self._next
-            try:
-                os.write(self._to, spool_sync.REQUEST.pack(segment, token))
-            except OSError:
-                self.usable = False
-                return 0
-        return token
-
-    def wait(self, token: int) -> bool:
-        """True once ``token`` is durable; False if the helper cannot say."""
-        if token == 0:
-            return False
-        with self._replies:
-            while self._durable < token:
-                if not self.usable:
-                    return False
-                if self._reading:
-                    self._replies.wait()
-                    continue
-                self._reading = True
-                self._replies.release()
-                try:
-                    data = os.read(self._from, 4096)
-                except OSError:
-                    data = b""
-                finally:
-                    self._replies.acquire()
-                    self._reading = False
-                if not data:
-                    log.warning("spool fsync helper is gone; fsyncing in the requests")
-                    self.usable = False
-                self._buffer += data
-                size = spool_sync.REPLY.size
-                while len(self._buffer) >= size:
-                    covered, ok = spool_sync.REPLY.unpack_from(self._buffer)
-                    self._buffer = self._buffer[size:]
-                    if ok:
-                        self._durable = max(self._durable, covered)
-                    else:
-                        log.warning("spool fsync failed in the helper; fsyncing in the requests")
-                        self.usable = False
-                self._replies.notify_all()
-            return True
-
-    def close(self) -> None:
-        self.usable = False
-        with contextlib.suppress(OSError):
-            os.close(self._to)
-        try:
-            self.proc.wait(5.0)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(5.0)
-        with contextlib.suppress(OSError):
-            os.close(self._from)
-
-
-def _child_env() -> dict[str, str]:
-    """The environment of a child ``python -m service...``: the project on its import path."""
-    path = os.environ.get("PYTHONPATH")
-    return {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
-
-
 class _WriterHandle:
     """The parent's end of the writer: a child process (default) or a thread (tests).
 
@@ -1233,7 +974,8 @@ class _WriterHandle:
             # A fresh interpreter (``python -m service.recorder``), not multiprocessing's
             # spawn: that re-imports the parent's main script, which a server cannot promise.
             ours, theirs = socket.socketpair()
-            env = _child_env()
+            path = os.environ.get("PYTHONPATH")
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
             cmd = [sys.executable, "-m", "service.recorder", "--writer", str(theirs.fileno()),
                    str(root), *([rerun_url] if rerun_url else [])]  # fmt: skip
             proc = subprocess.Popen(
@@ -1468,31 +1210,21 @@ class _Writer:
                 return None  # shutting down: the entry stays in the spool
 
     @staticmethod
-    def load(job: tuple) -> tuple[dict, dict, str | None]:
-        """The request and response of a job, read back from its spool lines, and a note.
-
-        Without a response line (lost to a power loss before it reached the disk), the
-        response is recomputed from the request by the service's own route
-        (:func:`service.replay.recompute`), and the note says so.
-        """
-        rid, endpoint, _, request_at, response_at = job
-        entry = _read_line(rid, *request_at)
-        if "response" in entry:  # a one-line entry (spool format 1)
-            return entry["request"], entry["response"], None
-        if response_at is not None:
-            return entry["request"], _read_line(rid, *response_at)["response"], None
-        from service.replay import recompute
-
-        note = (
-            "The response was recomputed from the request: its spool line did not survive "
-            "(a power loss right after the answer)."
-        )
-        return entry["request"], recompute(endpoint, entry["request"]), note
+    def load(job: tuple) -> tuple[dict, dict]:
+        """The request and response of a job, read back from its spool line."""
+        rid, _, _, seg_path, offset, length = job
+        with open(seg_path, "rb") as f:
+            f.seek(offset)
+            raw = f.read(length)
+        entry = json.loads(raw)
+        if entry.get("id") != rid:
+            raise ValueError(f"spool entry at {seg_path}:{offset} is not {rid}")
+        return entry["request"], entry["response"]
 
     def render(self, job: tuple) -> bytes:
-        request, response, note = self.load(job)
+        request, response = self.load(job)
         started = time.perf_counter()
-        rrd, visuals_error = self.recording.render(job[1], job[0], job[2], request, response, note)
+        rrd, visuals_error = self.recording.render(job[1], job[0], job[2], request, response)
         self.write(job, rrd, visuals_error, started)
         return rrd
 
@@ -1613,17 +1345,6 @@ class LiveLink:
         if self.thread.is_alive() and self.proc is not None:
             self.proc.kill()  # stuck writing to a helper that waits for its viewer
             self.thread.join(5.0)
-
-
-def _read_line(rid: str, path: str, offset: int, length: int) -> dict[str, Any]:
-    """One spool line, parsed; it must belong to ``rid``."""
-    with open(path, "rb") as f:
-        f.seek(offset)
-        raw = f.read(length)
-    entry = json.loads(raw)
-    if entry.get("id") != rid:
-        raise ValueError(f"spool line at {path}:{offset} is not {rid}")
-    return entry
 
 
 def _append_index(

@@ -118,11 +118,9 @@ def begin(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
-    note: str | None = None,
 ) -> Pending:
     """Log one request's recording into a new stream (not flushed yet).
 
-    ``note`` (Markdown) heads the response document, e.g. when the response was recomputed.
     The endpoint's visuals are logged by ``log_<endpoint>``; if that raises, the recording is
     still produced with the documents and an ``/error`` document, and the error is kept in
     ``visuals_error``. Errors of Rerun itself propagate. Writer thread only.
@@ -134,7 +132,7 @@ def begin(
         stream = rr.binary_stream(rec)
         rec.send_recording_name(f"{endpoint} {request_id}")
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_documents(rec, endpoint, request_id, created_ns, request, response, note)
+        _log_documents(rec, endpoint, request_id, created_ns, request, response)
         visuals_error = None
         logger = LOGGERS.get(endpoint)
         if logger is not None:
@@ -177,7 +175,6 @@ def render(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
-    note: str | None = None,
 ) -> tuple[bytes, str | None]:
     """One recording, start to end: the ``.rrd`` bytes and the visuals error (or None).
 
@@ -185,7 +182,7 @@ def render(
     overlap), then calls :func:`cleanup` once.
     """
     try:
-        return finish(begin(endpoint, request_id, created_ns, request, response, note))
+        return finish(begin(endpoint, request_id, created_ns, request, response))
     finally:
         cleanup()
 
@@ -293,11 +290,9 @@ def _log_documents(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
-    note: str | None = None,
 ) -> None:
     created = datetime.fromtimestamp(created_ns / 1e9, UTC).isoformat(timespec="milliseconds")
     head = f"request id `{request_id}`, received {created}\n\n"
-    notice = f"> {note}\n\n" if note else ""
     rec.log(
         "request",
         rr.TextDocument(
@@ -309,7 +304,7 @@ def _log_documents(
     rec.log(
         "response",
         rr.TextDocument(
-            f"# POST /{endpoint}: response\n\n{head}{notice}{_json_block(response)}",
+            f"# POST /{endpoint}: response\n\n{head}{_json_block(response)}",
             media_type=rr.MediaType.MARKDOWN,
         ),
         static=True,

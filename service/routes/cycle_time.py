@@ -20,8 +20,8 @@ from schemas.cycle_time import (
     Throughput,
 )
 from schemas.warehouse import Location, RackFace
-from service.deps import RecorderDep, open_recording, record_and_respond
-from service.recorder import Ticket
+from service.deps import RecorderDep, record_and_respond
+from service.recorder import Recorder
 
 #: Requests with up to this many jobs are computed on the event loop.
 INLINE_JOBS = 200
@@ -62,13 +62,12 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
 async def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
     # well under a millisecond without many jobs: less than the hop to the thread pool
-    with open_recording(request, recorder, "cycle-time", body) as ticket:
-        if len(body.jobs) <= INLINE_JOBS:
-            return _cycle_time(body, request, ticket)
-        return await run_in_threadpool(_cycle_time, body, request, ticket)
+    if len(body.jobs) <= INLINE_JOBS:
+        return _cycle_time(body, request, recorder)
+    return await run_in_threadpool(_cycle_time, body, request, recorder)
 
 
-def _cycle_time(body: CycleTimeRequest, request: Request, ticket: Ticket) -> Response:
+def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) -> Response:
     if body.warehouse:
         w: Warehouse | None = request.app.state.warehouse
         length, height = w.length, w.height
@@ -129,4 +128,4 @@ def _cycle_time(body: CycleTimeRequest, request: Request, ticket: Ticket) -> Res
         ],
         jobs_total_time=result.jobs_total_time,
     )
-    return record_and_respond(request, ticket, out)
+    return record_and_respond(request, recorder, "cycle-time", body, out)

@@ -12,9 +12,9 @@ from starlette.concurrency import run_in_threadpool
 
 from core import geometry
 from schemas.distance import DistancePairResponse, DistanceRequest, DistanceSceneResponse
-from service.deps import RecorderDep, open_recording, record_and_respond
+from service.deps import RecorderDep, record_and_respond
 from service.mappers import distance_call, distance_pair_response, distance_scene_response
-from service.recorder import Ticket
+from service.recorder import Recorder
 
 #: Scenes up to this many obstacles are computed on the event loop.
 INLINE_OBSTACLES = 100
@@ -33,13 +33,12 @@ async def distance(body: DistanceRequest, request: Request, recorder: RecorderDe
     ``min_distance`` over all obstacles (among colliding ones the deepest is nearest)."""
     # a pair or a small scene takes microseconds, less than the hop to the thread pool; large
     # scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop
-    with open_recording(request, recorder, "distance", body) as ticket:
-        if body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES:
-            return _distance(body, request, ticket)
-        return await run_in_threadpool(_distance, body, request, ticket)
+    if body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES:
+        return _distance(body, request, recorder)
+    return await run_in_threadpool(_distance, body, request, recorder)
 
 
-def _distance(body: DistanceRequest, request: Request, ticket: Ticket) -> Response:
+def _distance(body: DistanceRequest, request: Request, recorder: Recorder) -> Response:
     call = distance_call(body)
     out: DistancePairResponse | DistanceSceneResponse
     if call.b is not None:
@@ -49,4 +48,4 @@ def _distance(body: DistanceRequest, request: Request, ticket: Ticket) -> Respon
             call.a, call.obstacles, max_distance=call.max_distance, **call.options
         )
         out = distance_scene_response(scene)
-    return record_and_respond(request, ticket, out)
+    return record_and_respond(request, recorder, "distance", body, out)

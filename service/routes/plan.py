@@ -14,8 +14,8 @@ from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
 from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
-from service.deps import RecorderDep, open_recording, record_and_respond
-from service.recorder import Ticket
+from service.deps import RecorderDep, record_and_respond
+from service.recorder import Recorder
 
 router = APIRouter(tags=["plan"])
 
@@ -130,13 +130,12 @@ async def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Re
     # much again (bench/bench_plan.py), so light plans run inline and only large samplings
     # and clearance checks, which could hold the event loop for tens of milliseconds, go to
     # the pool.
-    with open_recording(request, recorder, "plan", body) as ticket:
-        if _light(body):
-            return _plan(body, request, ticket)
-        return await run_in_threadpool(_plan, body, request, ticket)
+    if _light(body):
+        return _plan(body, request, recorder)
+    return await run_in_threadpool(_plan, body, request, recorder)
 
 
-def _plan(body: PlanRequest, request: Request, ticket: Ticket) -> Response:
+def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
     warehouse = request.app.state.warehouse
     axes = _axes(body, warehouse)
     result = plan_trapezoid(
@@ -158,4 +157,4 @@ def _plan(body: PlanRequest, request: Request, ticket: Ticket) -> Response:
     if body.clearance:
         clearance = crane_clearance(warehouse, result)
         out["clearance"] = ClearanceOut(**dataclasses.asdict(clearance)).model_dump()
-    return record_and_respond(request, ticket, out)
+    return record_and_respond(request, recorder, "plan", body, out)

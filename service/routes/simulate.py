@@ -9,9 +9,8 @@ from fastapi import APIRouter, Request, Response
 
 from core.sim import Obstacle, simulate
 from schemas.simulate import ContactOut, Sample, SimulateRequest, SimulateResponse
-from service.deps import RecorderDep, open_recording, record_and_respond
+from service.deps import RecorderDep, record_and_respond
 from service.mappers import distance_body_to_core
-from service.recorder import Ticket
 
 router = APIRouter(tags=["simulate"])
 
@@ -21,11 +20,6 @@ DEFAULT_STEPS = 200
 @router.post("/simulate", response_model=SimulateResponse)
 def simulate_route(body: SimulateRequest, request: Request, recorder: RecorderDep) -> Response:
     """Move a body toward a goal: slide, push, detour or stop on contact."""
-    with open_recording(request, recorder, "simulate", body) as ticket:
-        return _simulate(body, request, ticket)
-
-
-def _simulate(body: SimulateRequest, request: Request, ticket: Ticket) -> Response:
     moving = distance_body_to_core(body.body, ("body",))
     obstacles = [
         Obstacle(distance_body_to_core(o, ("obstacles", i)), pushable=o.pushable)
@@ -65,4 +59,4 @@ def _simulate(body: SimulateRequest, request: Request, ticket: Ticket) -> Respon
         ],
         obstacle_positions=result.obstacle_positions.tolist(),
     )
-    return record_and_respond(request, ticket, out)
+    return record_and_respond(request, recorder, "simulate", body, out)

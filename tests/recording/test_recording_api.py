@@ -6,7 +6,6 @@ import threading
 import time
 from datetime import UTC, datetime, timedelta
 
-import numpy as np
 import pytest
 
 from service import recording
@@ -228,49 +227,3 @@ def test_time_filters_must_be_iso_8601(client, value):
 def test_time_filters_accept_dates_and_offsets(client):
     for value in ("2026-03-01", "2026-03-01T08:00:00Z", "2026-03-01T08:00:00.5+02:00"):
         assert client.get("/recordings", params={"until": value}).status_code == 200
-
-
-def test_a_request_that_fails_in_the_route_leaves_no_recording(client):
-    """The recording opens before the route computes; an error withdraws it (a cancel line)."""
-    infeasible = {**PLAN, "target_position": [10.0], "max_velocity": 1.0}
-    r = client.post("/plan", json=infeasible)
-    assert r.status_code == 422 and "shortest feasible duration" in r.text
-    assert "x-recording-id" not in r.headers
-    recorder = client.app.state.recorder
-    kept = post(client, "plan", PLAN).json()["recording_id"]
-    assert recorder.wait_idle(30)
-    assert [i["id"] for i in client.get("/recordings").json()["items"]] == [kept]
-    assert metric(client, "asrs_recordings_kept_total", endpoint="plan") == 1
-    spool = recorder.spool_dir
-    assert wait_for(lambda: sum(p.stat().st_size for p in spool.iterdir()) == 0)
-
-
-def test_a_lost_response_line_is_recomputed_by_the_route(make_client, settings):
-    """After a power loss the spool may hold a request line without its response line (the
-    request line is fsynced before the answer, the response line right after): the writer
-    replays the request through the service's own route and says so in the recording."""
-    from service.recorder import Recorder
-
-    rid = "5" * 32
-    spool = settings.recordings_dir / ".spool"
-    spool.mkdir(parents=True)
-    head = {"v": 2, "id": rid, "endpoint": "plan", "created_ns": time.time_ns()}
-    (spool / "000000000001.jsonl").write_bytes(Recorder._encode(head, "request", PLAN))
-    with make_client(settings.model_copy(update={"recording_writer": "thread"})) as client:
-        assert client.app.state.recorder.wait_idle(60)
-        answer = post(client, "plan", PLAN).json()
-        rec = rrd.read(next(settings.recordings_dir.glob(f"*/{rid}.rrd")))
-        assert rec.complete and rec.recording_id == rid
-        assert "recomputed from the request" in rec.text("/response")
-        t, position = rec.scalars("/plan/position")
-        assert np.allclose(t, answer["samples"]["time"], rtol=0, atol=1e-9)  # t is in ns
-        assert np.array_equal(position.T, answer["samples"]["position"])  # float64, exact
-
-
-def wait_for(predicate, timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from service import recorder as recorder_mod
-from service import recording, spool_sync
+from service import recording
 from service.recorder import INDEX_FILE, SPOOL_DIR, Recorder, day_of
 from service.settings import Settings
 from tests.recording import rrd
@@ -39,24 +39,6 @@ def sample(r: Recorder, name: str, **labels) -> float:
 
 def spool_bytes(r: Recorder) -> int:
     return sum(p.stat().st_size for p in (r.root / SPOOL_DIR).iterdir())
-
-
-def request_line(rec_id: str, endpoint: str = "echo", request=REQ) -> bytes:
-    head = {"v": 2, "id": rec_id, "endpoint": endpoint, "created_ns": time.time_ns()}
-    return Recorder._encode(head, "request", request)
-
-
-def response_line(rec_id: str, response=RESP) -> bytes:
-    return Recorder._encode({"v": 2, "id": rec_id}, "response", response)
-
-
-def cancel_line(rec_id: str) -> bytes:
-    return Recorder._encode({"v": 2, "id": rec_id}, "cancel", True)
-
-
-def one_line_entry(rec_id: str) -> bytes:
-    head = {"v": 1, "id": rec_id, "endpoint": "echo", "created_ns": time.time_ns(), "request": REQ}
-    return Recorder._encode(head, "response", RESP)
 
 
 def rrd_path(r: Recorder, rec_id: str) -> Path:
@@ -106,7 +88,7 @@ def test_kept_entries_become_complete_files_and_the_spool_empties(tmp_path):
             rec = rrd.read(rrd_path(r, i))
             assert rec.complete and rec.recording_id == i
             assert '"question": "what is recorded"' in rec.text("/request")
-        assert spool_bytes(r) == 0
+        assert wait_until(lambda: spool_bytes(r) == 0)  # at the next maintenance tick
         assert sample(r, "asrs_recordings_written_total", endpoint="echo") == 20
         assert sample(r, "asrs_recordings_kept_total", endpoint="echo") == 20
         assert sample(r, "asrs_recording_bytes_total") == sum(
@@ -174,9 +156,7 @@ def test_concurrent_submits_share_fsyncs_and_all_render(tmp_path):
 
 
 def test_over_the_cap_is_dropped_and_counted_nothing_kept_is_lost(tmp_path, monkeypatch):
-    head = {"v": 2, "id": rid()}  # an entry: its request line and its response line
-    opening = {**head, "endpoint": "echo", "created_ns": time.time_ns()}
-    line = len(Recorder._encode(opening, "request", REQ) + Recorder._encode(head, "response", RESP))
+    line = len(Recorder._encode("echo", rid(), time.time_ns(), REQ, RESP))
     r = make(tmp_path, spool_max_bytes=5 * line + line // 2)
     r.start()
     gate = Gate(monkeypatch, r)
@@ -189,7 +169,8 @@ def test_over_the_cap_is_dropped_and_counted_nothing_kept_is_lost(tmp_path, monk
         assert r.wait_idle(30)
         assert all(rrd.is_complete(rrd_path(r, i)) for i in ids[:5])
         assert all(r.catalog.get(i) is None for i in ids[5:])
-        # caught up: the spool is empty again and takes new entries
+        # caught up: the spool is emptied (at the next maintenance tick) and takes new entries
+        assert wait_until(lambda: spool_bytes(r) == 0)
         assert r.submit("echo", rid(), REQ, RESP) == "kept"
     finally:
         gate.open()
@@ -212,7 +193,7 @@ def test_a_restart_renders_what_the_spool_holds(tmp_path, monkeypatch):
         for i in ids:
             assert rrd.read(rrd_path(second, i)).complete
         assert sample(second, "asrs_recordings_written_total", endpoint="echo") == 10
-        assert spool_bytes(second) == 0
+        assert wait_until(lambda: spool_bytes(second) == 0)
     finally:
         first._lanes[0].handle.abort_event.set()
         gate.open()
@@ -230,22 +211,14 @@ def test_recovery_cuts_torn_lines_skips_finished_entries_and_stale_temporaries(t
     finished = rrd_path(r0, done)
     mtime = finished.stat().st_mtime_ns
 
-    pending, one_line, split, cancelled = rid(), rid(), rid(), rid()
+    pending = rid()
     spool = tmp_path / "rec" / SPOOL_DIR
     lines = [
-        request_line(pending),
-        request_line(split),
-        response_line(pending),
-        request_line(done),  # already rendered
-        response_line(done),
-        request_line(cancelled),  # the route raised: withdrawn
-        cancel_line(cancelled),
+        Recorder._encode("echo", pending, time.time_ns(), REQ, RESP),
+        Recorder._encode("echo", done, time.time_ns(), REQ, RESP),  # already rendered
         b'{"v":1,"id":"garbage"}\n',
-        response_line(rid()),  # a response without its request line: never acknowledged
-        one_line_entry(one_line),  # spool format 1 (one line per entry)
-        request_line(rid())[:-40],  # torn by a kill
+        Recorder._encode("echo", rid(), time.time_ns(), REQ, RESP)[:-40],  # torn by a kill
     ]
-    (spool / "000000000100.jsonl").write_bytes(response_line(split))  # in the next segment
     (spool / "000000000099.jsonl").write_bytes(b"".join(lines))
     stale = finished.parent / f".{rid()}.rrd.tmp"
     stale.write_bytes(b"half a file")
@@ -254,17 +227,15 @@ def test_recovery_cuts_torn_lines_skips_finished_entries_and_stale_temporaries(t
     r.start()
     try:
         assert r.wait_idle(10)
-        for i in (pending, one_line, split):
-            rec = rrd.read(rrd_path(r, i))
-            assert rec.complete and '"answer": 42' in rec.text("/response")
-        assert r.catalog.get(cancelled) is None
+        assert rrd.read(rrd_path(r, pending)).complete
         assert finished.stat().st_mtime_ns == mtime  # not rendered twice
-        assert sample(r, "asrs_recordings_written_total", endpoint="echo") == 3
+        assert sample(r, "asrs_recordings_written_total", endpoint="echo") == 1
         assert not stale.exists()
-        assert spool_bytes(r) == 0 and not (spool / "000000000099.jsonl").exists()
+        assert wait_until(lambda: spool_bytes(r) == 0)
+        assert not (spool / "000000000099.jsonl").exists()
         # new entries go to a new segment after the recovered ones
         assert r.submit("echo", rid(), REQ, RESP) == "kept"
-        assert any(p.name > "000000000100.jsonl" for p in spool.iterdir())
+        assert any(p.name > "000000000099.jsonl" for p in spool.iterdir())
     finally:
         r.stop()
 
@@ -358,43 +329,20 @@ def test_a_failing_spool_append_fails_the_recording_and_leaves_no_torn_line(tmp_
         assert r.submit("echo", rid(), REQ, RESP) == "kept"
         (segment,) = (r.root / SPOOL_DIR).iterdir()
         lines = segment.read_bytes().splitlines()
-        # the two kept entries, a request and a response line each, and no torn line between
-        assert len(lines) == 4 and all(json.loads(line)["v"] == 2 for line in lines)
+        assert len(lines) == 2 and all(json.loads(line)["v"] == 1 for line in lines)
     finally:
         gate.open()
         r.stop()
-
-
-def eio(fd):
-    raise OSError(errno.EIO, "Input/output error")
-
-
-def test_the_fsync_helper_reports_a_failed_fsync(tmp_path, monkeypatch):
-    """The helper (run here in a thread, with its fsync failing) says so; the link then
-    gives up on it, and the recorder fsyncs in the request thread."""
-    (tmp_path / "000000000007.jsonl").write_bytes(b"{}\n")
-    to_r, to_w = os.pipe()
-    from_r, from_w = os.pipe()
-    helper = threading.Thread(target=spool_sync.serve, args=(to_r, from_w, str(tmp_path)))
-    helper.start()
-    link = recorder_mod._FsyncLink(None, to_w, from_r)
-    try:
-        assert link.wait(link.send(7)) and link.usable  # a real fsync
-        monkeypatch.setattr(os, "fdatasync", eio)
-        assert not link.wait(link.send(7))
-        assert not link.usable and link.send(7) == 0
-    finally:
-        os.close(to_w)
-        helper.join(5)
-        for fd in (to_r, from_r, from_w):
-            os.close(fd)
 
 
 def test_a_failing_fsync_fails_the_recording(tmp_path, monkeypatch):
     r = make(tmp_path)
     r.start()
     try:
-        r._fsyncer.usable = False  # as after the helper reported a failure (test above)
+
+        def eio(fd):
+            raise OSError(errno.EIO, "Input/output error")
+
         monkeypatch.setattr(recorder_mod.os, "fdatasync", eio)
         assert r.submit("echo", rid(), REQ, RESP) == "failed"
         monkeypatch.undo()
@@ -563,30 +511,3 @@ def test_retention_by_age_removes_old_days(tmp_path):
         assert sample(aged, "asrs_recordings_removed_total", reason="age") == 1
     finally:
         aged.stop()
-
-
-def test_the_request_line_is_fsynced_by_the_helper_while_the_route_computes(tmp_path, monkeypatch):
-    r = make(tmp_path)
-    r.start()
-    local: list[int] = []
-    monkeypatch.setattr(os, "fdatasync", lambda fd: local.append(fd))  # not in this process
-    try:
-        assert r._fsyncer.proc.pid != os.getpid()
-        ticket = r.open("echo", rid(), REQ)
-        assert ticket.state == "open" and ticket.token > 0
-        assert r._fsyncer.wait(ticket.token)  # durable before the response exists
-        assert ticket.finish(RESP) == "kept"
-        assert r.wait_idle(10)
-        assert '"answer": 42.0' in rrd.read(rrd_path(r, ticket.id)).text("/response")
-        with r.open("echo", rid(), REQ) as withdrawn:
-            pass  # the route raised, say: leaving the block cancels
-        assert withdrawn.state == "cancelled" and r.catalog.get(withdrawn.id) is None
-        assert wait_until(lambda: spool_bytes(r) == 0)  # both entries done: compacted
-        assert local == []  # every spool fsync was the helper's
-        # a helper that dies leaves the requests to fsync themselves: still kept
-        r._fsyncer.proc.kill()
-        r._fsyncer.proc.wait()
-        assert r.submit("echo", rid(), REQ, RESP) == "kept"
-        assert len(local) >= 1 and not r._fsyncer.usable
-    finally:
-        r.stop()

@@ -645,6 +645,8 @@ class Recorder:
 
     def _empty(self, seg: _Segment) -> None:
         """Delete a retired segment, truncate the active one (caller holds ``_lock``)."""
+        if seg not in self._segments:
+            return  # emptied already, by a concurrent compaction
         if seg.closed:
             if seg.fd is not None:
                 os.close(seg.fd)
@@ -652,8 +654,7 @@ class Recorder:
             with contextlib.suppress(OSError):
                 seg.path.unlink()
             self._spool_bytes -= seg.size
-            if seg in self._segments:
-                self._segments.remove(seg)
+            self._segments.remove(seg)
         elif seg.size:
             try:
                 os.ftruncate(seg.fd, 0)

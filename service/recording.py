@@ -1447,10 +1447,12 @@ class _Layout:
 
     Per recording, the chunks are sent through the layout's one blueprint stream into a fresh
     in-memory sink, and its messages are then handed to the recording (``send_blueprint``
-    binding). That costs the encoding only: logging the ``.rbl`` bytes with
-    ``log_file_from_contents`` decoded the whole file again for every recording (3.2 ms of an
-    8.6 ms ``/plan`` recording, rerun-sdk 0.41), and ``rr.send_blueprint`` builds a new
-    blueprint stream each time (two threads and ~0.5 MiB never freed, per recording).
+    binding). Logging the ``.rbl`` bytes with ``log_file_from_contents`` instead decoded the
+    whole file again for every recording: this saves about 0.8 ms of the blueprint's ~2.7 ms
+    in a ``/plan`` recording (rerun-sdk 0.41, in-process); the rest is encoding its 27 small
+    chunks. ``rr.send_blueprint`` would build a new blueprint stream each time (two threads and
+    ~0.5 MiB never freed, per recording). The recordings of one writer process share the
+    blueprint's store id: the viewer takes them as the one blueprint of the app, which it is.
     """
 
     def __init__(self, blueprint: rrb.Blueprint) -> None:

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import bisect
 import contextlib
+import functools
 import json
 import logging
 import os
@@ -107,9 +108,18 @@ _STOP = object()
 _PROJECT = str(Path(__file__).resolve().parent.parent)
 
 
+_NS_PER_DAY = 86_400 * 10**9
+
+
 def day_of(created_ns: int) -> str:
     """The UTC date directory name ``YYYY-MM-DD`` of a creation time [ns since the epoch]."""
-    return datetime.fromtimestamp(created_ns / 1e9, UTC).strftime("%Y-%m-%d")
+    return _day_name(created_ns // _NS_PER_DAY)
+
+
+@functools.lru_cache(maxsize=64)
+def _day_name(day: int) -> str:
+    # cached: the catalog asks for every entry's day, the request path included
+    return datetime.fromtimestamp(day * 86_400, UTC).strftime("%Y-%m-%d")
 
 
 def iso_utc(created_ns: int) -> str:

@@ -167,10 +167,14 @@ def main() -> None:
         # 1. latency, alternating rounds
         lat_on: list[float] = []
         lat_off: list[float] = []
+        round_ratios: list[float] = []  # p50 on / p50 off of each round: the noise, in view
         for _ in range(ROUNDS):
-            lat_on += asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS))
+            on_round = asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS))
             wait_drained(on_base)
-            lat_off += asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS))
+            off_round = asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS))
+            round_ratios.append(statistics.median(on_round) / statistics.median(off_round))
+            lat_on += on_round
+            lat_off += off_round
         p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
         p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
 
@@ -241,6 +245,11 @@ def main() -> None:
         f"| p50 latency at {RATE:.0f} req/s open loop ({len(lat_on)} + {len(lat_off)} requests, "
         f"{ROUNDS} alternating rounds) | {p50_on * 1e3:.2f} ms | {p50_off * 1e3:.2f} ms "
         f"| **{ratio:.2f}** | ≤ {TARGET_RATIO:.2f} |"
+    )
+    print(
+        f"| p50 ratio of each round alone (min, median, max) | | "
+        f"| {min(round_ratios):.2f}, {statistics.median(round_ratios):.2f}, "
+        f"{max(round_ratios):.2f} | |"
     )
     print(
         f"| p90 latency, same runs | {p90_on * 1e3:.2f} ms | {p90_off * 1e3:.2f} ms "

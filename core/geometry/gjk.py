@@ -289,6 +289,8 @@ def distance(
             max_iterations,
             1 if penetration else 0,
         )
+    # ``_from_tuple(w)``, written out: the call costs ~0.025 µs, 2 % of a box-box query, on
+    # the path benchmarked against coal (bench/bench_distance.py). Keep the two in step.
     r = _new(DistanceResult)
     d = r.__dict__
     d["_w"] = w

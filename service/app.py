@@ -23,8 +23,9 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.deps import RECORDED_PATHS
 from service.errors import error_body, install_error_handlers
-from service.recorder import Recorder
+from service.recorder import Recorder, Ticket
 from service.routes import cycle_time, distance, plan, recordings, simulate, warehouse
 from service.settings import Settings
 from service.warehouse import describe, load_warehouse
@@ -57,6 +58,7 @@ class RequestContext:
         rid = uuid.uuid4().hex
         scope.setdefault("state", {})["request_id"] = rid
         status_holder = [500]
+        ticket: Ticket | None = None
 
         async def send_with_id(message: Message) -> None:
             if message["type"] == "http.response.start":
@@ -90,8 +92,15 @@ class RequestContext:
                     )
                     return
                 receive = _replay(body, receive)
+                endpoint = RECORDED_PATHS.get(scope["path"])
+                if endpoint is not None and scope["method"] == "POST":
+                    # its intent is fsynced while FastAPI validates and the route computes
+                    ticket = self.state.recorder.open(endpoint, rid, body)
+                    scope["state"]["recording"] = ticket
             await self.app(scope, receive, send_with_id)
         finally:
+            if ticket is not None:
+                ticket.done()  # kept: to the writers; not finished by the route: withdrawn
             metrics = getattr(self.state, "metrics", None)
             if metrics is not None:
                 route = scope.get("route")

@@ -12,6 +12,9 @@ from pydantic import BaseModel
 from service.recorder import Recorder
 
 _RECORDING_FIELDS = {"recording_id", "recording"}
+#: The recorded endpoints, by path: the request-context middleware opens their recordings
+#: (``Recorder.open``) as soon as the body is in, and their routes finish them here.
+RECORDED_PATHS = {f"/{name}": name for name in ("cycle-time", "distance", "plan", "simulate")}
 
 
 async def get_recorder(request: Request) -> Recorder:
@@ -57,11 +60,19 @@ def record_and_respond(
     ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
     ``recording_id`` is null and ``recording`` says why (SPEC §9). The route's
     ``response_model`` still documents the body in OpenAPI; the fuzzer checks the two agree.
+
+    The recording was opened by the middleware when the body arrived (its intent line is
+    fsynced meanwhile); without that ticket (a path not in ``RECORDED_PATHS``) the entry is
+    spooled in one go, ``Recorder.submit``.
     """
     rid = request_id(request)
     payload = encode_result(result)
-    if getattr(recorder, "enabled", True):
-        state = recorder.submit(endpoint, rid, body.__pydantic_serializer__.to_json(body), payload)
+    spooled = body.__pydantic_serializer__.to_json(body)
+    ticket = request.scope["state"].get("recording")
+    if ticket is not None and ticket.endpoint == endpoint:
+        state = ticket.finish(spooled, payload)
+    elif getattr(recorder, "enabled", True):
+        state = recorder.submit(endpoint, rid, spooled, payload)
     else:
         state = "disabled"
     kept = state == "kept"

@@ -1,13 +1,22 @@
-"""The durable recorder: a spool the request path appends to, and one writer that owns Rerun.
+"""The durable recorder: a spool the request path appends to, and writers that own Rerun.
 
 How a recording travels (SPEC §9, NOTES.md "durable recorder"):
 
-1. **Request thread** (:meth:`Recorder.submit`): the request and response, as JSON, become one
-   line appended to the active spool segment ``<recordings_dir>/.spool/<seq>.jsonl`` and
-   ``fdatasync``-ed (concurrent requests share one sync: group commit). Only then does the
-   response say ``"kept"``: from that moment the entry survives a SIGKILL. Nothing here touches
-   Rerun. Past ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer
-   gives ``"failed"``. Each outcome has a counter; the request itself never fails.
+1. **Request thread**: when the body of a recorded request has arrived (:meth:`Recorder.open`,
+   from the request-context middleware), it becomes the entry's *intent* line, appended to the
+   active spool segment ``<recordings_dir>/.spool/<seq>.jsonl``, and the fsync helper process
+   (``service.spool_sync``) is asked to ``fdatasync`` it while FastAPI validates and the route
+   computes. At the end (``Ticket.finish``, from ``service.deps.record_and_respond``) the
+   request and response, as JSON, become the *entry* line, and the request waits until the
+   helper reports the intent durable (usually done by then; without the helper it fsyncs
+   itself, concurrent requests sharing one sync). Only then does the response say ``"kept"``.
+   From that moment the entry survives a SIGKILL (the entry line is in the page cache) and a
+   power loss (the intent is on disk; should the entry line be lost, the writer recomputes the
+   response from it, ``service.replay``, and the recording says so). A request that fails
+   withdraws its intent with a *cancel* line. :meth:`Recorder.submit` spools a whole entry in
+   one fsynced line (requests without a ticket). Nothing here touches Rerun. Past
+   ``spool_max_bytes`` the answer is ``"dropped"``; a disk error or a faulted writer gives
+   ``"failed"``. Each outcome has a counter; the request itself never fails.
 2. **Writers** (the only code that calls Rerun, through :func:`service.recording.render`):
    ``recording_writers`` child processes by default (each its own interpreter: rendering costs
    the request threads neither the GIL nor their core, and the writers render side by side),
@@ -27,8 +36,10 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    sees two extra fsyncs a second rather than two per request.
 4. **Recovery** (:meth:`Recorder.start`): stale temporary files are removed, the day
    directories are scanned into the catalog, and every spool entry without a finished ``.rrd``
-   is queued again. A torn last line (a SIGKILL mid-append) does not parse and is skipped; such
-   an entry was never acknowledged. New entries always go to a new segment.
+   is queued again (an intent without entry or cancel line to be recomputed: if that fails,
+   the request was never answered with its id, and nothing is kept). A torn last line (a
+   SIGKILL mid-append) does not parse and is skipped; such an entry was never acknowledged.
+   New entries always go to a new segment.
 5. **Faults**: a disk error while writing keeps the entry and retries with back-off (the spool
    still holds it), a Rerun error is retried a few times and then the entry is given up as
    ``failed``. While the writer is faulted, new requests are answered ``"failed"`` (no promise
@@ -36,8 +47,9 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
 6. **Retention**: the collector deletes the oldest recordings past ``retention_max_bytes`` and
    those older than ``retention_max_age_days``.
 
-Threads of the server: the request threads (``submit``, the catalog reads of the routes), the
-feeder and the collectors. ``_lock`` guards the spool, the catalog has its own lock, and Rerun
+Threads of the server: the request threads (``open``/``finish``/``submit``, the catalog reads
+of the routes), the feeder and the collectors; processes: the writers and the fsync helper.
+``_lock`` guards the spool, the catalog has its own lock, and Rerun
 is used by the writers only, each from one thread (``flush_and_cleanup_orphaned_recordings``
 deadlocked when called from several threads).
 """
@@ -46,6 +58,7 @@ from __future__ import annotations
 
 import bisect
 import contextlib
+import ctypes
 import functools
 import json
 import logging
@@ -65,9 +78,12 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import orjson
 import pydantic_core
 
+from service import spool_sync
 from service.metrics import Metrics
+from service.replay import ReplayError
 from service.settings import Settings
 
 log = logging.getLogger("asrs_motion.recorder")
@@ -79,7 +95,11 @@ _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]{0,31}$")
 SPOOL_DIR = ".spool"
 INDEX_FILE = "index.jsonl"
 _SEGMENT = re.compile(r"^(\d{12})\.jsonl$")
-_SPOOL_FORMAT = 1
+#: Spool lines: an *intent* (``"body"``: the client's JSON, written when the request arrives),
+#: an *entry* (``"request"`` and ``"response"``, written before the answer) or a *cancel*
+#: (``"cancel": true``: the intent's request was not answered with a recording). Format 1 (an
+#: older spool) has entry lines only; their layout is the same.
+_SPOOL_FORMAT = 2
 
 #: Largest spool segment before a new one is started (older ones are deleted once rendered).
 _SEGMENT_MAX_BYTES = 64 * 1024 * 1024
@@ -266,7 +286,9 @@ class Catalog:
 
 @dataclass(eq=False)
 class _Segment:
-    """One spool file. ``pending`` counts its entries not yet rendered (or in flight)."""
+    """One spool file. ``pending`` counts what still needs it: its entries not yet rendered,
+    and its intents whose request is open or whose entry is not rendered yet; ``inflight`` the
+    appends whose request has not finished with it (its descriptor stays open for them)."""
 
     path: Path
     fd: int | None = None
@@ -278,20 +300,83 @@ class _Segment:
     synced: int = 0
     sync_lock: threading.Lock = field(default_factory=threading.Lock)
 
+    @property
+    def number(self) -> int:
+        return int(self.path.name[:12])
+
 
 @dataclass(frozen=True, eq=False)
 class _Job:
+    """One recording to render: where its spool line is (an entry line; an intent line when
+    the entry line was lost and the response must be recomputed), and the segments of other
+    lines it keeps (its intent's) until it is rendered."""
+
     id: str
     endpoint: str
     created_ns: int
     segment: _Segment
     offset: int
     length: int
+    pins: tuple[_Segment, ...] = ()
 
     def wire(self) -> tuple:
         """What the writer needs, as plain data (it may live in another process)."""
         return (self.id, self.endpoint, self.created_ns, str(self.segment.path), self.offset,
                 self.length)  # fmt: skip
+
+
+class Ticket:
+    """A request's recording, opened when its body arrives (:meth:`Recorder.open`).
+
+    The intent line is in the spool and being fsynced by the helper while the route works.
+    :meth:`finish` writes the entry line and returns the state for the response once the intent
+    is durable. :meth:`done`, after the answer, hands a kept entry to the writers (waking them
+    is not the client's wait) or withdraws an unfinished one (the route failed or never ran).
+    """
+
+    __slots__ = (
+        "created_ns", "endpoint", "id", "job", "recorder", "segment", "seq", "state", "token",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        recorder: Recorder | None,
+        endpoint: str,
+        rid: str,
+        state: str,
+        created_ns: int = 0,
+        segment: _Segment | None = None,
+        seq: int = 0,
+        token: int = 0,
+    ) -> None:
+        self.recorder = recorder
+        self.endpoint = endpoint
+        self.id = rid
+        self.state = state  # "open" until finished: then "kept", "dropped", "failed", ...
+        self.created_ns = created_ns
+        self.segment = segment  # the intent line's
+        self.seq = seq  # the intent line's number in its segment (for a local fsync)
+        self.token = token  # the fsync helper's token for it (0: none)
+        self.job: _Job | None = None  # kept, not handed to the writers yet
+
+    def finish(self, request: dict[str, Any] | bytes, response: dict[str, Any] | bytes) -> str:
+        """Spool the request and response; the recording state for the response."""
+        if self.state == "open":
+            assert self.recorder is not None
+            self.state = self.recorder._close(self, request, response)
+        return self.state
+
+    def done(self) -> None:
+        """After the answer: a kept entry goes to the writers, an unfinished one is withdrawn
+        (no-op the second time)."""
+        if self.state == "open":
+            assert self.recorder is not None
+            self.state = "cancelled"
+            self.recorder._cancel(self)
+        elif self.job is not None:
+            assert self.recorder is not None
+            job, self.job = self.job, None
+            self.recorder._dispatch(job)
 
 
 class _Lane:
@@ -306,10 +391,10 @@ class _Lane:
 
 
 class Recorder:
-    """Hands each request's data to the recording writer, durably.
+    """Hands each request's data to the recording writers, durably.
 
-    ``submit`` returns the recording state for the response: ``"kept"``, ``"dropped"``,
-    ``"failed"`` or ``"disabled"``.
+    ``open(...).finish(...)`` and ``submit`` give the recording state for the response:
+    ``"kept"``, ``"dropped"``, ``"failed"`` or ``"disabled"``.
 
     Parameters
     ----------
@@ -352,6 +437,8 @@ class Recorder:
         self._days_lock = threading.Lock()
         self._dirty_days: set[str] = set()
         self._last_maintenance = 0.0
+        self._backlog = 0  # entries kept and not rendered yet (guarded by _lock)
+        self._fsync: _FsyncLink | None = None
         self.metrics.recorder_healthy.set(0)
 
     @property
@@ -385,6 +472,10 @@ class Recorder:
             for k in range(self.writers)
         ]
         self._lanes_running = len(self._lanes)
+        try:
+            self._fsync = _FsyncLink.start(self.spool_dir)
+        except OSError as exc:  # the request threads fsync themselves
+            log.warning("spool fsync helper did not start (%s); fsyncing in the requests", exc)
         self._feeder = threading.Thread(target=self._feed, name="recording-feeder", daemon=True)
         self._feeder.start()
         for lane in self._lanes:
@@ -419,6 +510,8 @@ class Recorder:
             for thread in (self._feeder, *(lane.collector for lane in self._lanes)):
                 if thread is not None:
                     thread.join(5.0)
+        if self._fsync is not None:
+            self._fsync.close()
         with self._lock:
             for seg in self._segments:
                 seg.closed = True
@@ -442,8 +535,7 @@ class Recorder:
 
     def backlog(self) -> int:
         """Entries accepted but not rendered yet."""
-        with self._lock:
-            return sum(seg.pending for seg in self._segments)
+        return self._backlog
 
     def idle(self) -> bool:
         """True when every accepted entry is rendered (or given up)."""
@@ -460,18 +552,8 @@ class Recorder:
 
     # ------------------------------------------------------------------ request path
 
-    def submit(
-        self,
-        endpoint: str,
-        request_id: str,
-        request: dict[str, Any] | bytes,
-        response: dict[str, Any] | bytes,
-    ) -> str:
-        """Append the entry to the spool durably; never raises, never touches Rerun.
-
-        ``request`` and ``response`` are JSON-ready dicts, or their JSON text already encoded
-        (one line, as the route sends it: the spool then reuses those bytes as they are).
-        """
+    def _refuse(self, endpoint: str, request_id: str) -> str | None:
+        """The state when no entry can be spooled for this request, or None when it can."""
         if not self.enabled:
             return "disabled"
         label = endpoint if _ENDPOINT.match(endpoint) else "invalid"
@@ -484,21 +566,39 @@ class Recorder:
             )
             self.metrics.recordings_failed.labels(label, "spool").inc()
             return "failed"
+        return None
+
+    def submit(
+        self,
+        endpoint: str,
+        request_id: str,
+        request: dict[str, Any] | bytes,
+        response: dict[str, Any] | bytes,
+    ) -> str:
+        """Append the entry to the spool durably, in one line; never raises, never touches
+        Rerun (the path of a request that has no :class:`Ticket`).
+
+        ``request`` and ``response`` are JSON-ready dicts, or their JSON text already encoded
+        (one line, as the route sends it: the spool then reuses those bytes as they are).
+        """
+        refused = self._refuse(endpoint, request_id)
+        if refused is not None:
+            return refused
         created_ns = time.time_ns()
         try:
             line = self._encode(endpoint, request_id, created_ns, request, response)
         except (TypeError, ValueError, pydantic_core.PydanticSerializationError) as exc:
             log.error("recording %s: request/response not JSON-encodable: %s", request_id, exc)
-            self.metrics.recordings_failed.labels(label, "spool").inc()
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
         try:
             seg, offset, seq = self._append(line)
         except _Dropped:
-            self.metrics.recordings_dropped.labels(label).inc()
+            self.metrics.recordings_dropped.labels(endpoint).inc()
             return "dropped"
         except OSError as exc:
             log.error("recording %s: spool append failed: %s", request_id, exc)
-            self.metrics.recordings_failed.labels(label, "spool").inc()
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
         try:
             self._sync(seg, seq)
@@ -508,15 +608,120 @@ class Recorder:
                 seg.pending -= 1
                 self._retire(seg)
                 self._release(seg)
-            self.metrics.recordings_failed.labels(label, "spool").inc()
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
-        self.catalog.put(Entry(request_id, endpoint, created_ns, "pending"))
+        job = _Job(request_id, endpoint, created_ns, seg, offset, len(line))
+        self._accept(job)
+        self._dispatch(job)
         with self._lock:
             self._release(seg)
-        self._queue.put(_Job(request_id, endpoint, created_ns, seg, offset, len(line)))
-        self.metrics.recordings_kept.labels(endpoint).inc()
-        self.metrics.recording_backlog.inc()
         return "kept"
+
+    def open(self, endpoint: str, request_id: str, body: bytes) -> Ticket | None:
+        """Start a request's recording when its body arrives, before the route computes.
+
+        The body (the client's JSON) becomes the entry's intent line, and the fsync helper is
+        asked to make it durable while the route works; ``Ticket.finish`` later waits for
+        that, usually done by then. The request then waits for no fsync of its own: on this
+        kind of virtual disk one is 0.4-0.7 ms, about a tenth of a typical request. Never
+        raises, never touches Rerun. None when the body is not one JSON object (the route
+        rejects it; should it not, ``submit`` records it the one-line way).
+        """
+        refused = self._refuse(endpoint, request_id)
+        if refused is not None:
+            return Ticket(None, endpoint, request_id, refused)
+        try:
+            if not isinstance(orjson.loads(body), dict):
+                return None
+        except orjson.JSONDecodeError:
+            return None
+        created_ns = time.time_ns()
+        # A JSON text holds CR and LF only as whitespace (inside strings they are escaped), so
+        # blanking them keeps the body's meaning and the line one line. Id and endpoint are
+        # checked above; a valid JSON value cannot reach outside its "body" key.
+        line = b'{"v":%d,"id":"%s","endpoint":"%s","created_ns":%d,"body":%s}\n' % (
+            _SPOOL_FORMAT,
+            request_id.encode(),
+            endpoint.encode(),
+            created_ns,
+            body.replace(b"\n", b" ").replace(b"\r", b" "),
+        )
+        try:
+            seg, _, seq = self._append(line)
+        except _Dropped:
+            self.metrics.recordings_dropped.labels(endpoint).inc()
+            return Ticket(None, endpoint, request_id, "dropped")
+        except OSError as exc:
+            log.error("recording %s: spool append failed: %s", request_id, exc)
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
+            return Ticket(None, endpoint, request_id, "failed")
+        token = self._fsync.send(seg.number) if self._fsync is not None else 0
+        return Ticket(self, endpoint, request_id, "open", created_ns, seg, seq, token)
+
+    def _close(
+        self, ticket: Ticket, request: dict[str, Any] | bytes, response: dict[str, Any] | bytes
+    ) -> str:
+        """``Ticket.finish``: the entry line, the intent's fsync, then the writers."""
+        intent = ticket.segment
+        assert intent is not None
+        endpoint, rid = ticket.endpoint, ticket.id
+        try:
+            line = self._encode(endpoint, rid, ticket.created_ns, request, response)
+            seg, offset, _ = self._append(line, cap=False)  # the intent was let in
+        except (TypeError, ValueError, pydantic_core.PydanticSerializationError, OSError) as exc:
+            log.error("recording %s: spooling the response failed: %s", rid, exc)
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
+            self._cancel(ticket)
+            return "failed"
+        try:
+            if self._fsync is None or not self._fsync.wait(ticket.token):
+                self._sync(intent, ticket.seq)  # no helper to vouch for it: ourselves
+        except OSError as exc:
+            log.error("recording %s: spool fsync failed: %s", rid, exc)
+            with self._lock:
+                seg.pending -= 1
+                intent.pending -= 1
+                self._retire(intent)
+                self._release(seg)
+                self._release(intent)
+            self.metrics.recordings_failed.labels(endpoint, "spool").inc()
+            return "failed"
+        pins = (intent,)  # the intent stays until the entry is rendered: a power loss may
+        # take the entry line (not fsynced by this request), never the intent
+        ticket.job = _Job(rid, endpoint, ticket.created_ns, seg, offset, len(line), pins)
+        self._accept(ticket.job)
+        with self._lock:
+            self._release(seg)
+            self._release(intent)
+        return "kept"
+
+    def _cancel(self, ticket: Ticket) -> None:
+        """No recording for an opened request: a cancel line, and the intent is let go."""
+        intent = ticket.segment
+        assert intent is not None
+        line = b'{"v":%d,"id":"%s","cancel":true}\n' % (_SPOOL_FORMAT, ticket.id.encode())
+        with self._lock:
+            try:
+                seg, _, _ = self._append_locked(line, cap=False, entry=False)
+            except OSError:
+                pass  # recovery recomputes the request, which fails again: nothing is kept
+            else:
+                self._release(seg)
+            intent.pending -= 1
+            self._release(intent)
+
+    def _accept(self, job: _Job) -> None:
+        """A durably spooled entry: pending in the catalog (``GET /recordings/{id}`` says so as
+        soon as the client has the id) and in the backlog."""
+        self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
+        with self._lock:
+            self._backlog += 1
+
+    def _dispatch(self, job: _Job) -> None:
+        """An accepted entry, queued for the writers, and counted."""
+        self._queue.put(job)
+        self.metrics.recordings_kept.labels(job.endpoint).inc()
+        self.metrics.recording_backlog.inc()
 
     @staticmethod
     def _encode(
@@ -551,33 +756,41 @@ class Recorder:
             )
         )
 
-    def _append(self, line: bytes) -> tuple[_Segment, int, int]:
+    def _append(self, line: bytes, cap: bool = True) -> tuple[_Segment, int, int]:
         with self._lock:
-            if self._spool_bytes + len(line) > self.settings.spool_max_bytes:
-                raise _Dropped
-            seg = self._active
-            if seg is None or seg.fd is None:
-                seg = self._new_segment()
-            offset = seg.size
+            return self._append_locked(line, cap)
+
+    def _append_locked(
+        self, line: bytes, cap: bool = True, entry: bool = True
+    ) -> tuple[_Segment, int, int]:
+        """Write one line to the active segment (caller holds ``_lock``): the segment, the
+        line's offset and its number there. The append is in flight until the caller releases
+        it; an ``entry`` line (or intent) also counts as pending in its segment."""
+        if cap and self._spool_bytes + len(line) > self.settings.spool_max_bytes:
+            raise _Dropped
+        seg = self._active
+        if seg is None or seg.fd is None:
+            seg = self._new_segment()
+        offset = seg.size
+        try:
+            _write_all(seg.fd, line)
+        except OSError:
+            # A partial line would swallow the next one: cut it off, or retire the segment.
             try:
-                _write_all(seg.fd, line)
+                os.ftruncate(seg.fd, offset)
             except OSError:
-                # A partial line would swallow the next one: cut it off, or retire the segment.
-                try:
-                    os.ftruncate(seg.fd, offset)
-                except OSError:
-                    self._retire(seg)
-                raise
-            seg.size += len(line)
-            self._spool_bytes += len(line)
-            seg.pending += 1
-            seg.inflight += 1
-            seg.written += 1
-            seq = seg.written
-            if seg.size >= _SEGMENT_MAX_BYTES:
                 self._retire(seg)
-            self.metrics.spool_bytes.set(self._spool_bytes)
-            return seg, offset, seq
+            raise
+        seg.size += len(line)
+        self._spool_bytes += len(line)
+        seg.pending += entry
+        seg.inflight += 1
+        seg.written += 1
+        seq = seg.written
+        if seg.size >= _SEGMENT_MAX_BYTES:
+            self._retire(seg)
+        self.metrics.spool_bytes.set(self._spool_bytes)
+        return seg, offset, seq
 
     @staticmethod
     def _sync(seg: _Segment, seq: int) -> None:
@@ -723,26 +936,53 @@ class Recorder:
                 self.catalog.put(Entry(rid, endpoint, created_ns, "failed"))
 
     def _recover_spool(self) -> None:
+        """Queue every spooled entry without a finished file, across all segments.
+
+        An entry line is rendered as it is. An intent without an entry line and without a
+        cancel line is queued too, its response to be recomputed (``service.replay``): either
+        a power loss took its entry line after the answer, or the server died before it
+        answered, and then the replay fails and nothing is kept. The recovered segments are
+        fsynced first, so that the entry lines found no longer need their intents.
+        """
         names = sorted(p.name for p in self.spool_dir.iterdir() if _SEGMENT.match(p.name))
         known = {seg.path.name for seg in self._segments}
+        entries: dict[str, _Job] = {}
+        intents: dict[str, _Job] = {}
+        cancelled: set[str] = set()
         for name in names:
             self._next_seq = max(self._next_seq, int(name[:12]) + 1)
             if name in known:
                 continue
             path = self.spool_dir / name
             data = path.read_bytes()
+            if data:
+                fd = os.open(path, os.O_RDONLY)
+                try:
+                    os.fdatasync(fd)
+                finally:
+                    os.close(fd)
             seg = _Segment(path, None, size=len(data), closed=True)
             self._segments.append(seg)
             self._spool_bytes += len(data)
             offset = 0
             for raw in data.splitlines(keepends=True):
-                job = self._parse_spooled(raw, seg, offset)
+                parsed = self._parse_spooled(raw, seg, offset)
                 offset += len(raw)
-                if job is None:
+                if parsed is None:
                     continue
-                seg.pending += 1
-                self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
-                self._queue.put(job)
+                kind, job = parsed
+                if kind == "cancel":
+                    cancelled.add(job.id)
+                else:
+                    (entries if kind == "entry" else intents)[job.id] = job
+        for rid, job in intents.items():
+            if rid not in entries and rid not in cancelled:
+                entries[rid] = job
+        for job in entries.values():
+            job.segment.pending += 1
+            self._backlog += 1
+            self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
+            self._queue.put(job)
         self._compact(force=True)
         pending = self.backlog()
         self.metrics.recording_backlog.set(pending)
@@ -750,17 +990,26 @@ class Recorder:
         if pending:
             log.info("recovered %d spooled recording(s) to render", pending)
 
-    def _parse_spooled(self, raw: bytes, seg: _Segment, offset: int) -> _Job | None:
+    def _parse_spooled(self, raw: bytes, seg: _Segment, offset: int) -> tuple[str, _Job] | None:
+        """A spool line as ``(kind, job)``: kind ``entry``, ``intent`` or ``cancel`` (whose
+        job carries only the id); None for a line to skip."""
         if not raw.endswith(b"\n"):
             return None  # torn last line: it was never fsynced, so never acknowledged
         try:
             entry = json.loads(raw)
-            rid, endpoint, created_ns = entry["id"], entry["endpoint"], int(entry["created_ns"])
+            rid = entry["id"]
+            if entry.get("cancel") is True:
+                endpoint, created_ns = "", 0
+            else:
+                endpoint, created_ns = entry["endpoint"], int(entry["created_ns"])
         except (ValueError, KeyError, TypeError):
             log.warning("skipping an unreadable spool line in %s at byte %d", seg.path, offset)
             return None
         if not (isinstance(rid, str) and RECORDING_ID.match(rid)):
             return None
+        job = _Job(rid, endpoint, created_ns, seg, offset, len(raw))
+        if not endpoint:
+            return "cancel", job
         if not (isinstance(endpoint, str) and _ENDPOINT.match(endpoint)):
             return None
         known = self.catalog.get(rid)
@@ -769,8 +1018,8 @@ class Recorder:
                 self.catalog.update(rid, endpoint=endpoint, created_ns=created_ns)
                 _append_index(self.root, known.day, rid, endpoint, created_ns, "kept", known.size)
                 self._dirty_days.add(known.day)
-            return None
-        return _Job(rid, endpoint, created_ns, seg, offset, len(raw))
+            return "cancel", job  # rendered already
+        return ("intent" if "body" in entry else "entry"), job
 
     # ------------------------------------------------------------------ parent threads
 
@@ -865,6 +1114,10 @@ class Recorder:
                 status="failed",
                 error=reason,
             )
+        elif kind == "void":
+            _, rid, reason = event
+            log.warning("spooled request %s not recorded: %s", rid, reason)
+            self._finish(rid, lambda job: None)
         self._update_health()
 
     def _finish(self, rid: str, count: Callable[[_Job], None], **changes: Any) -> _Job | None:
@@ -877,12 +1130,18 @@ class Recorder:
             return None  # a duplicate report (after a writer restart)
         self._window.release()
         if self.catalog.get(rid) is not None:
-            self.catalog.update(rid, **changes)
+            if changes:
+                self.catalog.update(rid, **changes)
+            else:  # void: no recording was promised
+                self.catalog.remove(rid)
         self.metrics.stored_bytes.set(self.catalog.kept_bytes)
         count(job)
         self.metrics.recording_backlog.dec()
         with self._lock:
+            self._backlog -= 1
             job.segment.pending -= 1
+            for seg in job.pins:
+                seg.pending -= 1
         self._compact()
         return job
 
@@ -962,6 +1221,139 @@ class Recorder:
         return entry, path if path.is_file() else None
 
 
+# ====================================================================== the fsync helper
+
+
+def _sched_getcpu() -> Callable[[], int] | None:
+    try:
+        return ctypes.CDLL(None, use_errno=True).sched_getcpu
+    except (OSError, AttributeError):  # not glibc / not Linux: no placement, still correct
+        return None
+
+
+class _FsyncLink:
+    """The recorder's end of the spool fsync helper process (see ``service.spool_sync``).
+
+    ``send`` costs the request thread one small pipe write; ``wait`` blocks (GIL released)
+    until the helper reports the token durable. One waiter at a time reads the replies and
+    wakes the others. ``wait`` is False when the helper cannot vouch for the token (it died,
+    or an fsync failed there): the caller then fsyncs itself, from then on always.
+
+    Placement: the kernel tends to wake the helper on the waker's CPU (on the 2-vCPU VM of
+    ``make bench``, 87 % of wakes, as an idle vCPU counts as preempted), where it waits for the
+    request thread to block, so its fsync would not overlap the route's work at all. So the
+    helper may run on every allowed CPU but the request thread's current one (updated when that
+    changes; one ``sched_setaffinity``); with a single CPU allowed it is left alone.
+    """
+
+    def __init__(self, proc: subprocess.Popen, to_helper: int, from_helper: int) -> None:
+        self.proc = proc
+        self._to = to_helper
+        self._from = from_helper
+        self._send_lock = threading.Lock()
+        self._replies = threading.Condition()
+        self._next = 0
+        self._durable = 0
+        self._reading = False
+        self._buffer = b""
+        self.usable = True
+        self._cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+        self._getcpu = _sched_getcpu() if len(self._cpus) > 1 else None
+        self._avoided = -1  # the CPU the helper is kept off
+
+    @classmethod
+    def start(cls, spool_dir: Path) -> _FsyncLink:
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        try:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "service.spool_sync", str(to_r), str(from_w),
+                 str(spool_dir)],
+                pass_fds=(to_r, from_w), env=_child_env(), stdin=subprocess.DEVNULL,
+            )  # fmt: skip
+        except OSError:
+            for fd in (to_r, to_w, from_r, from_w):
+                os.close(fd)
+            raise
+        os.close(to_r)
+        os.close(from_w)
+        return cls(proc, to_w, from_r)
+
+    def send(self, segment: int) -> int:
+        """A token covering everything written to ``segment`` so far (0: no helper)."""
+        if not self.usable:
+            return 0
+        with self._send_lock:
+            if self._getcpu is not None:
+                cpu = self._getcpu()
+                if cpu != self._avoided and cpu in self._cpus:
+                    with contextlib.suppress(OSError):
+                        os.sched_setaffinity(self.proc.pid, self._cpus - {cpu})
+                    self._avoided = cpu
+            self._next += 1
+            token = self._next
+            try:
+                os.write(self._to, spool_sync.REQUEST.pack(segment, token))
+            except OSError:
+                self.usable = False
+                return 0
+        return token
+
+    def wait(self, token: int) -> bool:
+        """True once ``token`` is durable; False if the helper cannot say."""
+        if token == 0:
+            return False
+        with self._replies:
+            while self._durable < token:
+                if not self.usable:
+                    return False
+                if self._reading:
+                    self._replies.wait()
+                    continue
+                self._reading = True
+                self._replies.release()
+                try:
+                    data = os.read(self._from, 4096)
+                except OSError:
+                    data = b""
+                finally:
+                    self._replies.acquire()
+                    self._reading = False
+                if not data:
+                    log.warning("spool fsync helper is gone; fsyncing in the requests")
+                    self.usable = False
+                self._buffer += data
+                size = spool_sync.REPLY.size
+                while len(self._buffer) >= size:
+                    covered, ok = spool_sync.REPLY.unpack_from(self._buffer)
+                    self._buffer = self._buffer[size:]
+                    if ok:
+                        self._durable = max(self._durable, covered)
+                    else:
+                        log.warning("spool fsync failed in the helper; fsyncing in the requests")
+                        self.usable = False
+                self._replies.notify_all()
+            return True
+
+    def close(self) -> None:
+        self.usable = False
+        with contextlib.suppress(OSError):
+            os.close(self._to)
+        try:
+            self.proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(5.0)
+        with contextlib.suppress(OSError):
+            os.close(self._from)
+
+
+def _child_env() -> dict[str, str]:
+    """The environment of a child ``python -m service...``: the project on its import path."""
+    path = os.environ.get("PYTHONPATH")
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
+
+
 # ====================================================================== the writer
 
 
@@ -985,12 +1377,10 @@ class _WriterHandle:
             # A fresh interpreter (``python -m service.recorder``), not multiprocessing's
             # spawn: that re-imports the parent's main script, which a server cannot promise.
             ours, theirs = socket.socketpair()
-            path = os.environ.get("PYTHONPATH")
-            env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
             cmd = [sys.executable, "-m", "service.recorder", "--writer", str(theirs.fileno()),
                    str(root), *([rerun_url] if rerun_url else [])]  # fmt: skip
             proc = subprocess.Popen(
-                cmd, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL
+                cmd, pass_fds=[theirs.fileno()], env=_child_env(), stdin=subprocess.DEVNULL
             )
             theirs.close()
             return cls(mode, Connection(ours.detach()), proc, None)
@@ -1198,6 +1588,9 @@ class _Writer:
         while True:
             try:
                 rrd = self.render(job)
+            except ReplayError as exc:
+                self.emit("void", rid, str(exc))  # never answered with this recording's id
+                return None
             except OSError as exc:
                 # Disk trouble: the spool keeps the entry; retry until it can be written.
                 self.set_fault(f"cannot write recordings in {self.root}: {exc}")
@@ -1221,21 +1614,31 @@ class _Writer:
                 return None  # shutting down: the entry stays in the spool
 
     @staticmethod
-    def load(job: tuple) -> tuple[dict, dict]:
-        """The request and response of a job, read back from its spool line."""
-        rid, _, _, seg_path, offset, length = job
+    def load(job: tuple) -> tuple[dict, dict, str | None]:
+        """The request and response of a job, read back from its spool line, and a note for
+        the recording: an intent line's response is recomputed (``service.replay``)."""
+        rid, endpoint, _, seg_path, offset, length = job
         with open(seg_path, "rb") as f:
             f.seek(offset)
             raw = f.read(length)
         entry = json.loads(raw)
         if entry.get("id") != rid:
             raise ValueError(f"spool entry at {seg_path}:{offset} is not {rid}")
-        return entry["request"], entry["response"]
+        if "body" not in entry:
+            return entry["request"], entry["response"], None
+        from service import replay
+
+        request, response = replay.recompute(endpoint, json.dumps(entry["body"]).encode())
+        note = (
+            "The response shown was recomputed from the request when the recording was made: "
+            "the spooled answer was lost (a power loss after the request was answered)."
+        )
+        return request, response, note
 
     def render(self, job: tuple) -> bytes:
-        request, response = self.load(job)
+        request, response, note = self.load(job)
         started = time.perf_counter()
-        rrd, visuals_error = self.recording.render(job[1], job[0], job[2], request, response)
+        rrd, visuals_error = self.recording.render(job[1], job[0], job[2], request, response, note)
         self.write(job, rrd, visuals_error, started)
         return rrd
 
@@ -1305,13 +1708,11 @@ class LiveLink:
         if time.monotonic() - self.started < _LIVE_RESTART:
             return None
         self.started = time.monotonic()
-        path = os.environ.get("PYTHONPATH")
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [_PROJECT, path]))}
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "service.recording", "--live", self.url],
                 stdin=subprocess.PIPE,
-                env=env,
+                env=_child_env(),
             )
         except OSError:
             log.exception("cannot start the live-view helper")

@@ -118,9 +118,11 @@ def begin(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
+    note: str | None = None,
 ) -> Pending:
     """Log one request's recording into a new stream (not flushed yet).
 
+    ``note`` (Markdown) heads the response document, e.g. when the response was recomputed.
     The endpoint's visuals are logged by ``log_<endpoint>``; if that raises, the recording is
     still produced with the documents and an ``/error`` document, and the error is kept in
     ``visuals_error``. Errors of Rerun itself propagate. Writer thread only.
@@ -132,7 +134,7 @@ def begin(
         stream = rr.binary_stream(rec)
         rec.send_recording_name(f"{endpoint} {request_id}")
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_documents(rec, endpoint, request_id, created_ns, request, response)
+        _log_documents(rec, endpoint, request_id, created_ns, request, response, note)
         visuals_error = None
         logger = LOGGERS.get(endpoint)
         if logger is not None:
@@ -175,6 +177,7 @@ def render(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
+    note: str | None = None,
 ) -> tuple[bytes, str | None]:
     """One recording, start to end: the ``.rrd`` bytes and the visuals error (or None).
 
@@ -182,7 +185,7 @@ def render(
     overlap), then calls :func:`cleanup` once.
     """
     try:
-        return finish(begin(endpoint, request_id, created_ns, request, response))
+        return finish(begin(endpoint, request_id, created_ns, request, response, note))
     finally:
         cleanup()
 
@@ -290,9 +293,11 @@ def _log_documents(
     created_ns: int,
     request: dict[str, Any],
     response: dict[str, Any],
+    note: str | None = None,
 ) -> None:
     created = datetime.fromtimestamp(created_ns / 1e9, UTC).isoformat(timespec="milliseconds")
     head = f"request id `{request_id}`, received {created}\n\n"
+    notice = f"> {note}\n\n" if note else ""
     rec.log(
         "request",
         rr.TextDocument(
@@ -304,7 +309,7 @@ def _log_documents(
     rec.log(
         "response",
         rr.TextDocument(
-            f"# POST /{endpoint}: response\n\n{head}{_json_block(response)}",
+            f"# POST /{endpoint}: response\n\n{head}{notice}{_json_block(response)}",
             media_type=rr.MediaType.MARKDOWN,
         ),
         static=True,

@@ -329,7 +329,7 @@ def test_a_failing_spool_append_fails_the_recording_and_leaves_no_torn_line(tmp_
         assert r.submit("echo", rid(), REQ, RESP) == "kept"
         (segment,) = (r.root / SPOOL_DIR).iterdir()
         lines = segment.read_bytes().splitlines()
-        assert len(lines) == 2 and all(json.loads(line)["v"] == 1 for line in lines)
+        assert len(lines) == 2 and all(json.loads(line)["v"] == 2 for line in lines)
     finally:
         gate.open()
         r.stop()

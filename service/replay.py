@@ -1,0 +1,115 @@
+"""Recompute a response from its request: the recorder's recovery path after a power loss.
+
+The spool makes a request's body durable while the route computes (its *intent* line) and the
+request and response together (its *entry* line) just before the answer, fsynced by a later
+request or by compaction (``service.recorder``). A SIGKILL cannot lose the entry line (it is
+in the page cache); when a power loss takes it, the writer asks this module for the entry: the
+body goes through the service's own app, in the writer process, with recording off, so the
+response comes from the very code that answered the client. It equals that answer unless the
+deployment changed in between (the code, or ``ASRS_WAREHOUSE_FILE``); the recording says it
+was recomputed.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Any
+
+_APP: Any = None
+
+
+class ReplayError(RuntimeError):
+    """The request did not give a 200 answer when replayed."""
+
+
+def _app() -> Any:
+    global _APP
+    if _APP is None:
+        from service.app import create_app
+        from service.settings import Settings
+
+        settings = Settings().model_copy(
+            update={"recording_enabled": False, "warmup": False, "api_key": None}
+        )
+        _APP = create_app(settings)
+    return _APP
+
+
+async def _call(app: Any, path: str, body: bytes) -> tuple[int, bytes]:
+    """One ``POST path`` through the ASGI app: the status and the body."""
+    scope = {
+        "type": "http",
+        "asgi": {"version": "3.0"},
+        "http_version": "1.1",
+        "method": "POST",
+        "scheme": "http",
+        "path": path,
+        "raw_path": path.encode(),
+        "root_path": "",
+        "query_string": b"",
+        "headers": [
+            (b"host", b"replay"),
+            (b"content-type", b"application/json"),
+            (b"content-length", str(len(body)).encode()),
+        ],
+        "client": ("127.0.0.1", 0),
+        "server": ("replay", 80),
+        "state": {},
+    }
+    sent = False
+    status = 500
+    chunks: list[bytes] = []
+
+    async def receive() -> dict[str, Any]:
+        nonlocal sent
+        if not sent:
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        await asyncio.Event().wait()  # the client never disconnects
+        raise AssertionError("unreachable")
+
+    async def send(message: dict[str, Any]) -> None:
+        nonlocal status
+        if message["type"] == "http.response.start":
+            status = message["status"]
+        elif message["type"] == "http.response.body":
+            chunks.append(message.get("body", b""))
+
+    await app(scope, receive, send)
+    return status, b"".join(chunks)
+
+
+def _request_models() -> dict[str, Any]:
+    from schemas.cycle_time import CycleTimeRequest
+    from schemas.distance import DistanceRequest
+    from schemas.plan import PlanRequest
+    from schemas.simulate import SimulateRequest
+
+    return {
+        "cycle-time": CycleTimeRequest,
+        "distance": DistanceRequest,
+        "plan": PlanRequest,
+        "simulate": SimulateRequest,
+    }
+
+
+def recompute(endpoint: str, body: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The request (validated, as the route spools it) and the response body (without the
+    recording fields) that ``POST /<endpoint>`` gives for the client's ``body``.
+
+    Raises :class:`ReplayError` unless the answer is 200: such a request was never answered
+    with a recording id (its route failed, or it was still computing when the server died).
+    """
+    model = _request_models().get(endpoint)
+    if model is None:
+        raise ReplayError(f"no endpoint /{endpoint} to replay")
+    status, raw = asyncio.run(_call(_app(), f"/{endpoint}", body))
+    if status != 200:
+        raise ReplayError(f"replaying POST /{endpoint} gave HTTP {status}: {raw[:300]!r}")
+    validated = model.model_validate_json(body)
+    request = json.loads(validated.__pydantic_serializer__.to_json(validated))
+    response = json.loads(raw)
+    response.pop("recording_id", None)
+    response.pop("recording", None)
+    return request, response

@@ -1,0 +1,73 @@
+"""The spool's fsync helper: a small process that makes spool lines durable in parallel.
+
+A recorded request's intent line (its body) is written by the request thread when the body
+arrives, and must be fsynced before the answer (SPEC §9). Done in the request thread, the
+``fdatasync`` (0.4-0.7 ms on a virtual disk) adds to every request. A thread of the server cannot
+do it meanwhile: it needs the GIL to call ``fdatasync``, and the request thread holds the GIL
+while FastAPI validates and the route computes. So a helper process does it: the recorder writes
+the line, sends ``(segment number, token)`` down a pipe, the request goes on, and at the end it
+waits until the helper reports that token durable (``service.recorder._FsyncLink``).
+
+``fdatasync`` on any descriptor of a file flushes that file's dirty pages, whoever wrote them,
+so the helper opens the segment itself (read-only). It coalesces what it reads at once: one
+``fdatasync`` per segment covers every token sent before it. Replies are ``(token, ok)``: every
+token up to ``token`` is durable when ``ok``; when not (the disk failed), the recorder syncs
+itself and gets the error. If the helper dies, the recorder syncs itself from then on.
+
+Run by :class:`service.recorder.Recorder` as ``python -m service.spool_sync RFD WFD SPOOL_DIR``;
+it imports nothing but the standard library and exits when its pipe closes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import struct
+import sys
+from collections import OrderedDict
+
+REQUEST = struct.Struct("<QQ")  # segment number, token
+REPLY = struct.Struct("<Q?")  # highest token covered, all fsyncs succeeded
+#: Segment files kept open (the active one and a few retired ones still being finished).
+_OPEN_FILES = 4
+
+
+def serve(rfd: int, wfd: int, spool_dir: str) -> None:
+    files: OrderedDict[int, int] = OrderedDict()
+    pending = b""
+    while True:
+        try:
+            data = os.read(rfd, 64 * 1024)
+        except InterruptedError:
+            continue
+        if not data:
+            return
+        pending += data
+        usable = len(pending) - len(pending) % REQUEST.size
+        records = [REQUEST.unpack_from(pending, k) for k in range(0, usable, REQUEST.size)]
+        pending = pending[usable:]
+        if not records:
+            continue
+        ok = True
+        for segment in dict.fromkeys(number for number, _ in records):
+            fd = files.pop(segment, None)
+            try:
+                if fd is None:
+                    fd = os.open(os.path.join(spool_dir, f"{segment:012d}.jsonl"), os.O_RDONLY)
+                os.fdatasync(fd)
+            except FileNotFoundError:
+                fd = None  # compacted away: its entries are rendered, nothing left to sync
+            except OSError:
+                ok = False
+            if fd is not None:
+                files[segment] = fd
+                while len(files) > _OPEN_FILES:
+                    os.close(files.popitem(last=False)[1])
+        os.write(wfd, REPLY.pack(max(token for _, token in records), ok))
+
+
+if __name__ == "__main__":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the recorder stops it by closing the pipe
+    with contextlib.suppress(BrokenPipeError, KeyboardInterrupt):
+        serve(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3])

@@ -132,7 +132,8 @@ def begin(
         rec.set_log_time_enabled(False)
         rec.set_log_tick_enabled(False)
         stream = rr.binary_stream(rec)
-        rec.send_recording_name(f"{endpoint} {request_id}")
+        # a recomputed response says so in the viewer's recording list too
+        rec.send_recording_name(f"{endpoint} {request_id}" + (" (recomputed)" if note else ""))
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _log_documents(rec, endpoint, request_id, created_ns, request, response, note)
         visuals_error = None

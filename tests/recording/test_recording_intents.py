@@ -171,12 +171,14 @@ def test_an_intent_whose_entry_line_was_lost_is_recomputed(tmp_path, client):
         rec = rrd.read(rrd_path(r, lost))
         assert rec.complete
         assert "recomputed" in rec.text("/response")
+        assert rec.value("/__properties", "RecordingInfo:name") == [f"plan {lost} (recomputed)"]
         assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN}
         t, position = rec.scalars("/plan/position")
         assert np.allclose(t, answer["samples"]["time"], rtol=0, atol=2e-9)  # t: whole ns
         assert np.array_equal(position.T, answer["samples"]["position"])
         other = rrd.read(rrd_path(r, answered))
         assert "recomputed" not in other.text("/response")  # its own entry line, as it was
+        assert other.value("/__properties", "RecordingInfo:name") == [f"echo {answered}"]
         assert document_json(other, "/response") == RESP
         assert sample(r, "asrs_recordings_written_total", endpoint="plan") == 1
         assert wait_until(lambda: spool_bytes(r) == 0)

@@ -36,10 +36,11 @@ How a recording travels (SPEC §9, NOTES.md "durable recorder"):
    sees two extra fsyncs a second rather than two per request.
 4. **Recovery** (:meth:`Recorder.start`): stale temporary files are removed, the day
    directories are scanned into the catalog, and every spool entry without a finished ``.rrd``
-   is queued again (an intent without entry or cancel line to be recomputed: if that fails,
-   the request was never answered with its id, and nothing is kept). A torn last line (a
-   SIGKILL mid-append) does not parse and is skipped; such an entry was never acknowledged.
-   New entries always go to a new segment.
+   is queued again; an intent without entry or cancel line is recomputed (with the server's
+   settings; the recording says so), which also records a request the server died computing:
+   nobody was promised that one, and a replay that fails leaves a ``failed`` entry. A torn
+   last line (a SIGKILL mid-append) does not parse and is skipped; such an entry was never
+   acknowledged. New entries always go to a new segment.
 5. **Faults**: a disk error while writing keeps the entry and retries with back-off (the spool
    still holds it), a Rerun error is retried a few times and then the entry is given up as
    ``failed``. While the writer is faulted, new requests are answered ``"failed"`` (no promise
@@ -59,6 +60,7 @@ from __future__ import annotations
 import bisect
 import contextlib
 import ctypes
+import errno
 import functools
 import json
 import logging
@@ -103,6 +105,8 @@ _SPOOL_FORMAT = 2
 
 #: Largest spool segment before a new one is started (older ones are deleted once rendered).
 _SEGMENT_MAX_BYTES = 64 * 1024 * 1024
+#: Largest body spooled as an intent when it arrives (larger ones: in one line at the end).
+_INTENT_MAX_BYTES = 256 * 1024
 #: Rendered spool bytes that get the active segment emptied at once (else: each second).
 _COMPACT_BYTES = 4 * 1024 * 1024
 #: [s] back-off between retries of a faulted write, and the probe period while faulted.
@@ -124,6 +128,8 @@ _LIVE_RESTART = 10.0
 _LIVE_CLOSE = 3.0
 
 _STOP = object()
+#: The writer process's environment variable with the server's settings (JSON, no API key).
+_REPLAY_SETTINGS = "ASRS_MOTION_REPLAY_SETTINGS"
 #: The directory holding the ``service`` package, for the writer process's import path.
 _PROJECT = str(Path(__file__).resolve().parent.parent)
 
@@ -299,6 +305,9 @@ class _Segment:
     written: int = 0
     synced: int = 0
     sync_lock: threading.Lock = field(default_factory=threading.Lock)
+    #: An fsync of it failed: after an I/O error the kernel may have dropped dirty pages and
+    #: a later fsync can return 0 all the same, so nothing not synced before counts as durable.
+    broken: bool = False
 
     @property
     def number(self) -> int:
@@ -332,6 +341,7 @@ class Ticket:
     :meth:`finish` writes the entry line and returns the state for the response once the intent
     is durable. :meth:`done`, after the answer, hands a kept entry to the writers (waking them
     is not the client's wait) or withdraws an unfinished one (the route failed or never ran).
+    No lock: ``finish`` (maybe in a pool thread) returns before the middleware calls ``done``.
     """
 
     __slots__ = (
@@ -468,7 +478,7 @@ class Recorder:
         if not self.enabled:
             return
         self._lanes = [
-            _Lane(k, _WriterHandle.start(self.mode, self.root, self.settings.rerun_url))
+            _Lane(k, _WriterHandle.start(self.mode, self.root, self.settings))
             for k in range(self.writers)
         ]
         self._lanes_running = len(self._lanes)
@@ -625,8 +635,12 @@ class Recorder:
         that, usually done by then. The request then waits for no fsync of its own: on this
         kind of virtual disk one is 0.4-0.7 ms, about a tenth of a typical request. Never
         raises, never touches Rerun. None when the body is not one JSON object (the route
-        rejects it; should it not, ``submit`` records it the one-line way).
+        rejects it; should it not, ``submit`` records it the one-line way), and for a body past
+        ``_INTENT_MAX_BYTES``: its validation and work dwarf an fsync, and a large body that
+        fails validation should not cost a spooled copy and an fsync first.
         """
+        if len(body) > _INTENT_MAX_BYTES:
+            return None
         refused = self._refuse(endpoint, request_id)
         if refused is not None:
             return Ticket(None, endpoint, request_id, refused)
@@ -680,10 +694,9 @@ class Recorder:
             log.error("recording %s: spool fsync failed: %s", rid, exc)
             with self._lock:
                 seg.pending -= 1
-                intent.pending -= 1
                 self._retire(intent)
                 self._release(seg)
-                self._release(intent)
+            self._cancel(ticket)  # a recovery must not render what the client was told failed
             self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
         pins = (intent,)  # the intent stays until the entry is rendered: a power loss may
@@ -704,7 +717,7 @@ class Recorder:
             try:
                 seg, _, _ = self._append_locked(line, cap=False, entry=False)
             except OSError:
-                pass  # recovery recomputes the request, which fails again: nothing is kept
+                pass  # then a recovery recomputes it: a recording (or a failure) not promised
             else:
                 self._release(seg)
             intent.pending -= 1
@@ -798,9 +811,15 @@ class Recorder:
         with seg.sync_lock:
             if seg.synced >= seq:
                 return
+            if seg.broken:
+                raise OSError(errno.EIO, f"an earlier fsync of {seg.path} failed")
             target = seg.written  # lines 1..target are fully written (both under _lock)
             assert seg.fd is not None  # not closed while inflight > 0
-            os.fdatasync(seg.fd)
+            try:
+                os.fdatasync(seg.fd)
+            except OSError:
+                seg.broken = True
+                raise
             seg.synced = target
 
     def _new_segment(self) -> _Segment:
@@ -938,19 +957,19 @@ class Recorder:
     def _recover_spool(self) -> None:
         """Queue every spooled entry without a finished file, across all segments.
 
-        An entry line is rendered as it is. An intent without an entry line and without a
-        cancel line is queued too, its response to be recomputed (``service.replay``): either
-        a power loss took its entry line after the answer, or the server died before it
-        answered, and then the replay fails and nothing is kept. The recovered segments are
-        fsynced first, so that the entry lines found no longer need their intents.
+        An entry line is rendered as it is, unless a cancel line withdrew it. An intent without
+        an entry line and without a cancel line is queued too, its response to be recomputed
+        (``service.replay``): a power loss took its entry line after the answer, or the server
+        died before it answered. The recording of the latter is one nobody was promised; it is
+        kept all the same, marked as recomputed (the two cases cannot be told apart), and a
+        replay that fails leaves a ``failed`` entry. The segments are read and fsynced first
+        (the entry lines found no longer need their intents), and only then taken over: a
+        failure part-way leaves nothing half-recovered for the retry to skip.
         """
         names = sorted(p.name for p in self.spool_dir.iterdir() if _SEGMENT.match(p.name))
         known = {seg.path.name for seg in self._segments}
-        entries: dict[str, _Job] = {}
-        intents: dict[str, _Job] = {}
-        cancelled: set[str] = set()
+        found: list[tuple[_Segment, bytes]] = []
         for name in names:
-            self._next_seq = max(self._next_seq, int(name[:12]) + 1)
             if name in known:
                 continue
             path = self.spool_dir / name
@@ -961,9 +980,11 @@ class Recorder:
                     os.fdatasync(fd)
                 finally:
                     os.close(fd)
-            seg = _Segment(path, None, size=len(data), closed=True)
-            self._segments.append(seg)
-            self._spool_bytes += len(data)
+            found.append((_Segment(path, None, size=len(data), closed=True), data))
+        entries: dict[str, _Job] = {}
+        intents: dict[str, _Job] = {}
+        cancelled: set[str] = set()
+        for seg, data in found:
             offset = 0
             for raw in data.splitlines(keepends=True):
                 parsed = self._parse_spooled(raw, seg, offset)
@@ -975,12 +996,18 @@ class Recorder:
                     cancelled.add(job.id)
                 else:
                     (entries if kind == "entry" else intents)[job.id] = job
-        for rid, job in intents.items():
-            if rid not in entries and rid not in cancelled:
-                entries[rid] = job
-        for job in entries.values():
-            job.segment.pending += 1
-            self._backlog += 1
+        jobs = {rid: job for rid, job in intents.items() if rid not in cancelled}
+        jobs.update((rid, job) for rid, job in entries.items() if rid not in cancelled)
+        for name in names:
+            self._next_seq = max(self._next_seq, int(name[:12]) + 1)
+        with self._lock:
+            for seg, data in found:
+                self._segments.append(seg)
+                self._spool_bytes += len(data)
+            for job in jobs.values():
+                job.segment.pending += 1
+                self._backlog += 1
+        for job in jobs.values():
             self.catalog.put(Entry(job.id, job.endpoint, job.created_ns, "pending"))
             self._queue.put(job)
         self._compact(force=True)
@@ -996,13 +1023,13 @@ class Recorder:
         if not raw.endswith(b"\n"):
             return None  # torn last line: it was never fsynced, so never acknowledged
         try:
-            entry = json.loads(raw)
+            entry = _loads(raw)
             rid = entry["id"]
             if entry.get("cancel") is True:
                 endpoint, created_ns = "", 0
             else:
                 endpoint, created_ns = entry["endpoint"], int(entry["created_ns"])
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
             log.warning("skipping an unreadable spool line in %s at byte %d", seg.path, offset)
             return None
         if not (isinstance(rid, str) and RECORDING_ID.match(rid)):
@@ -1073,7 +1100,7 @@ class Recorder:
         self._update_health()
         lane.handle.close()
         time.sleep(_RETRY_DELAYS[0])
-        handle = _WriterHandle.start(self.mode, self.root, self.settings.rerun_url)
+        handle = _WriterHandle.start(self.mode, self.root, self.settings)
         with self._lock:
             lane.handle = handle
             outstanding = list(lane.outstanding.values())
@@ -1114,10 +1141,6 @@ class Recorder:
                 status="failed",
                 error=reason,
             )
-        elif kind == "void":
-            _, rid, reason = event
-            log.warning("spooled request %s not recorded: %s", rid, reason)
-            self._finish(rid, lambda job: None)
         self._update_health()
 
     def _finish(self, rid: str, count: Callable[[_Job], None], **changes: Any) -> _Job | None:
@@ -1130,10 +1153,7 @@ class Recorder:
             return None  # a duplicate report (after a writer restart)
         self._window.release()
         if self.catalog.get(rid) is not None:
-            if changes:
-                self.catalog.update(rid, **changes)
-            else:  # void: no recording was promised
-                self.catalog.remove(rid)
+            self.catalog.update(rid, **changes)
         self.metrics.stored_bytes.set(self.catalog.kept_bytes)
         count(job)
         self.metrics.recording_backlog.dec()
@@ -1257,6 +1277,7 @@ class _FsyncLink:
         self._reading = False
         self._buffer = b""
         self.usable = True
+        self._closed = False
         self._cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
         self._getcpu = _sched_getcpu() if len(self._cpus) > 1 else None
         self._avoided = -1  # the CPU the helper is kept off
@@ -1268,7 +1289,7 @@ class _FsyncLink:
         try:
             proc = subprocess.Popen(
                 [sys.executable, "-m", "service.spool_sync", str(to_r), str(from_w),
-                 str(spool_dir)],
+                 str(spool_dir.resolve())],
                 pass_fds=(to_r, from_w), env=_child_env(), stdin=subprocess.DEVNULL,
             )  # fmt: skip
         except OSError:
@@ -1277,6 +1298,7 @@ class _FsyncLink:
             raise
         os.close(to_r)
         os.close(from_w)
+        os.set_blocking(to_w, False)  # a helper that lags never blocks a request
         return cls(proc, to_w, from_r)
 
     def send(self, segment: int) -> int:
@@ -1290,22 +1312,25 @@ class _FsyncLink:
                     with contextlib.suppress(OSError):
                         os.sched_setaffinity(self.proc.pid, self._cpus - {cpu})
                     self._avoided = cpu
-            self._next += 1
-            token = self._next
             try:
-                os.write(self._to, spool_sync.REQUEST.pack(segment, token))
+                os.write(self._to, spool_sync.REQUEST.pack(segment, self._next + 1))
+            except BlockingIOError:
+                return 0  # its pipe is full: this request fsyncs itself
             except OSError:
                 self.usable = False
                 return 0
-        return token
+            self._next += 1
+            return self._next
 
     def wait(self, token: int) -> bool:
-        """True once ``token`` is durable; False if the helper cannot say."""
+        """True once ``token`` is durable; False if the helper cannot say (then the caller
+        fsyncs itself, and after a failed fsync in the helper its own descriptor reports the
+        error too). Nothing after a failed reply is believed."""
         if token == 0:
             return False
         with self._replies:
             while self._durable < token:
-                if not self.usable:
+                if not self.usable or self._closed:
                     return False
                 if self._reading:
                     self._replies.wait()
@@ -1320,19 +1345,23 @@ class _FsyncLink:
                     self._replies.acquire()
                     self._reading = False
                 if not data:
-                    log.warning("spool fsync helper is gone; fsyncing in the requests")
+                    if not self._closed:
+                        log.warning("spool fsync helper is gone; fsyncing in the requests")
                     self.usable = False
                 self._buffer += data
                 size = spool_sync.REPLY.size
-                while len(self._buffer) >= size:
+                while self.usable and len(self._buffer) >= size:
                     covered, ok = spool_sync.REPLY.unpack_from(self._buffer)
                     self._buffer = self._buffer[size:]
                     if ok:
                         self._durable = max(self._durable, covered)
-                    else:
-                        log.warning("spool fsync failed in the helper; fsyncing in the requests")
+                    else:  # _durable stays at the last token known good
+                        log.error("spool fsync failed in the helper; fsyncing in the requests")
                         self.usable = False
+                        self._buffer = b""
                 self._replies.notify_all()
+                if self._closed:
+                    self._close_replies()
             return True
 
     def close(self) -> None:
@@ -1344,8 +1373,16 @@ class _FsyncLink:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait(5.0)
-        with contextlib.suppress(OSError):
-            os.close(self._from)
+        with self._replies:
+            self._closed = True
+            if not self._reading:  # else the reader closes it when its read returns
+                self._close_replies()
+
+    def _close_replies(self) -> None:
+        if self._from >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self._from)
+            self._from = -1
 
 
 def _child_env() -> dict[str, str]:
@@ -1372,15 +1409,19 @@ class _WriterHandle:
         self.abort_event = abort
 
     @classmethod
-    def start(cls, mode: str, root: Path, rerun_url: str | None) -> _WriterHandle:
+    def start(cls, mode: str, root: Path, settings: Settings) -> _WriterHandle:
+        rerun_url = settings.rerun_url
+        # the server's own settings, for recomputing a response as the server would have
+        replay_settings = settings.model_dump_json(exclude={"api_key"})
         if mode == "process":
             # A fresh interpreter (``python -m service.recorder``), not multiprocessing's
             # spawn: that re-imports the parent's main script, which a server cannot promise.
             ours, theirs = socket.socketpair()
             cmd = [sys.executable, "-m", "service.recorder", "--writer", str(theirs.fileno()),
                    str(root), *([rerun_url] if rerun_url else [])]  # fmt: skip
+            env = {**_child_env(), _REPLAY_SETTINGS: replay_settings}
             proc = subprocess.Popen(
-                cmd, pass_fds=[theirs.fileno()], env=_child_env(), stdin=subprocess.DEVNULL
+                cmd, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL
             )
             theirs.close()
             return cls(mode, Connection(ours.detach()), proc, None)
@@ -1388,7 +1429,7 @@ class _WriterHandle:
         abort = threading.Event()
         thread = threading.Thread(
             target=writer_main,
-            args=(child_end, str(root), rerun_url, abort),
+            args=(child_end, str(root), rerun_url, abort, replay_settings),
             name="recording-writer",
             daemon=True,
         )
@@ -1478,8 +1519,14 @@ class _QueueChannel:
         pass
 
 
-def writer_main(conn: Any, root: str, rerun_url: str | None, abort: Any) -> None:
+def writer_main(
+    conn: Any, root: str, rerun_url: str | None, abort: Any, replay_settings: str | None = None
+) -> None:
     """The writer's loop (child process or thread): render, write, report. Owns Rerun."""
+    if replay_settings is not None:
+        from service import replay
+
+        replay.configure(replay_settings)
     _Writer(conn, Path(root), rerun_url, abort).run()
 
 
@@ -1546,11 +1593,15 @@ class _Writer:
         if len(jobs) == 1 or self.fault is not None:
             return [rrd for rrd in map(self.process, jobs) if rrd is not None]
         started: dict[int, tuple[Any, float]] = {}
+        given_up: set[int] = set()
         for k, job in enumerate(jobs):
             try:
                 entry = self.load(job)
                 t0 = time.perf_counter()
                 started[k] = (self.recording.begin(job[1], job[0], job[2], *entry), t0)
+            except ReplayError as exc:
+                self.give_up(job, f"{type(exc).__name__}: {exc}")
+                given_up.add(k)
             except Exception:
                 log.debug("batched render of %s failed; retrying alone", job[0], exc_info=True)
         done = []
@@ -1564,7 +1615,7 @@ class _Writer:
                 except Exception:
                     log.debug("batched render of %s failed; retrying alone", job[0], exc_info=True)
                     rrd = None
-            if rrd is None:
+            if rrd is None and k not in given_up:
                 rrd = self.process(job)
             if rrd is not None:
                 done.append(rrd)
@@ -1582,14 +1633,14 @@ class _Writer:
         self.fault = None
 
     def process(self, job: tuple) -> bytes | None:
-        rid, endpoint, created_ns = job[0], job[1], job[2]
+        rid = job[0]
         attempts = 0
         retry = 0
         while True:
             try:
                 rrd = self.render(job)
-            except ReplayError as exc:
-                self.emit("void", rid, str(exc))  # never answered with this recording's id
+            except ReplayError as exc:  # not a fault of the writer: no retries
+                self.give_up(job, f"{type(exc).__name__}: {exc}")
                 return None
             except OSError as exc:
                 # Disk trouble: the spool keeps the entry; retry until it can be written.
@@ -1599,11 +1650,7 @@ class _Writer:
                 log.exception("rendering recording %s failed (attempt %d)", rid, attempts)
                 self.set_fault(f"rendering failed: {type(exc).__name__}: {exc}")
                 if attempts >= _RENDER_ATTEMPTS:
-                    reason = f"{type(exc).__name__}: {exc}"
-                    day = day_of(created_ns)
-                    with contextlib.suppress(OSError):
-                        _append_index(self.root, day, rid, endpoint, created_ns, "failed", None)
-                    self.emit("failed", rid, reason, day)
+                    self.give_up(job, f"{type(exc).__name__}: {exc}")
                     return None
             else:
                 self.clear_fault()
@@ -1613,6 +1660,14 @@ class _Writer:
             if self.abort.wait(delay) or os.getppid() != self.parent:
                 return None  # shutting down: the entry stays in the spool
 
+    def give_up(self, job: tuple, reason: str) -> None:
+        """No recording for ``job``: a ``failed`` index line, and the report."""
+        rid, endpoint, created_ns = job[0], job[1], job[2]
+        day = day_of(created_ns)
+        with contextlib.suppress(OSError):
+            _append_index(self.root, day, rid, endpoint, created_ns, "failed", None)
+        self.emit("failed", rid, reason, day)
+
     @staticmethod
     def load(job: tuple) -> tuple[dict, dict, str | None]:
         """The request and response of a job, read back from its spool line, and a note for
@@ -1621,7 +1676,7 @@ class _Writer:
         with open(seg_path, "rb") as f:
             f.seek(offset)
             raw = f.read(length)
-        entry = json.loads(raw)
+        entry = _loads(raw)
         if entry.get("id") != rid:
             raise ValueError(f"spool entry at {seg_path}:{offset} is not {rid}")
         if "body" not in entry:
@@ -1807,6 +1862,16 @@ def _probe(root: Path) -> None:
             path.unlink()
 
 
+def _loads(raw: bytes) -> Any:
+    """A spool line's JSON: orjson (the parser ``Recorder.open`` checks bodies with, so a body
+    it let in parses here too), or the standard parser for the NaN/inf constants a response
+    may hold. ``ValueError`` or ``RecursionError`` when it is not readable."""
+    try:
+        return orjson.loads(raw)
+    except orjson.JSONDecodeError:
+        return json.loads(raw)
+
+
 def _read_index(path: Path) -> dict[str, tuple[str, int, str]]:
     """``id -> (endpoint, created_ns, status)`` from a day's index (last line per id wins)."""
     meta: dict[str, tuple[str, int, str]] = {}
@@ -1835,7 +1900,8 @@ def _writer_process(argv: list[str]) -> None:
     # requests win; the writer takes the idle time, and a backlog waits durably in the spool.
     with contextlib.suppress(OSError):
         os.nice(_WRITER_NICE)
-    writer_main(Connection(fd), root, rerun_url, threading.Event())
+    replay_settings = os.environ.pop(_REPLAY_SETTINGS, None)
+    writer_main(Connection(fd), root, rerun_url, threading.Event(), replay_settings)
 
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--writer"]:

@@ -17,6 +17,14 @@ import json
 from typing import Any
 
 _APP: Any = None
+_SETTINGS: str | None = None  # the server's settings (JSON), given by the writer
+
+
+def configure(settings_json: str) -> None:
+    """Replay with the server's settings (``Settings`` as JSON) rather than the environment."""
+    global _APP, _SETTINGS
+    if settings_json != _SETTINGS:
+        _SETTINGS, _APP = settings_json, None
 
 
 class ReplayError(RuntimeError):
@@ -29,7 +37,8 @@ def _app() -> Any:
         from service.app import create_app
         from service.settings import Settings
 
-        settings = Settings().model_copy(
+        base = Settings.model_validate_json(_SETTINGS) if _SETTINGS else Settings()
+        settings = base.model_copy(
             update={"recording_enabled": False, "warmup": False, "api_key": None}
         )
         _APP = create_app(settings)

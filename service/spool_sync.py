@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import signal
 import struct
 import sys
@@ -34,9 +35,26 @@ _OPEN_FILES = 4
 
 
 def serve(rfd: int, wfd: int, spool_dir: str) -> None:
+    """Fsync what is asked, reply, until the request pipe closes or an fsync fails.
+
+    Replies are cumulative, so one that cannot be written now (nobody has read the earlier
+    ones: requests that were withdrawn never wait) is replaced by the next: the helper never
+    blocks on its replies and always goes on reading requests. At the first failed fsync it
+    says so (if it can) and exits: it vouches for nothing after an I/O error.
+    """
+    os.set_blocking(wfd, False)
     files: OrderedDict[int, int] = OrderedDict()
     pending = b""
+    unsent = b""
     while True:
+        try:
+            readable, writable, _ = select.select([rfd], [wfd] if unsent else [], [])
+        except InterruptedError:
+            continue
+        if writable and unsent:
+            unsent = _send(wfd, unsent)
+        if not readable:
+            continue
         try:
             data = os.read(rfd, 64 * 1024)
         except InterruptedError:
@@ -56,15 +74,30 @@ def serve(rfd: int, wfd: int, spool_dir: str) -> None:
                 if fd is None:
                     fd = os.open(os.path.join(spool_dir, f"{segment:012d}.jsonl"), os.O_RDONLY)
                 os.fdatasync(fd)
+                if os.fstat(fd).st_nlink == 0:  # a deleted (retired, rendered) segment
+                    os.close(fd)
+                    fd = None
             except FileNotFoundError:
                 fd = None  # compacted away: its entries are rendered, nothing left to sync
             except OSError:
                 ok = False
+                break
             if fd is not None:
                 files[segment] = fd
                 while len(files) > _OPEN_FILES:
                     os.close(files.popitem(last=False)[1])
-        os.write(wfd, REPLY.pack(max(token for _, token in records), ok))
+        unsent = _send(wfd, REPLY.pack(max(token for _, token in records), ok))
+        if not ok:
+            return
+
+
+def _send(wfd: int, reply: bytes) -> bytes:
+    """Write one reply without blocking; what is left to send (the reply, or nothing)."""
+    try:
+        os.write(wfd, reply)  # shorter than PIPE_BUF: written whole or not at all
+    except BlockingIOError:
+        return reply
+    return b""
 
 
 if __name__ == "__main__":

@@ -9,8 +9,10 @@ recording whose response equals the service's answer.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import threading
 import time
 
 import numpy as np
@@ -18,6 +20,7 @@ import pytest
 
 from service import recorder as recorder_mod
 from service.recorder import SPOOL_DIR, Recorder
+from service.settings import Settings
 from tests.recording import rrd
 from tests.recording.test_recording_recorder import (
     REQ,
@@ -190,20 +193,183 @@ def test_an_intent_whose_entry_line_was_lost_is_recomputed(tmp_path, client):
     ("endpoint", "body"),
     [("plan", {"current_position": "nowhere"}), ("no-such-endpoint", REQ)],
 )
-def test_an_intent_that_was_never_answered_keeps_nothing(tmp_path, endpoint, body):
-    """As after a kill mid-request (or a cancel line lost): the replay fails, nothing is kept,
-    nothing is counted as a failed recording."""
+def test_an_intent_that_replays_to_an_error_leaves_a_failed_entry(tmp_path, endpoint, body):
+    """As after a kill mid-request (its cancel line never written): the replay fails; the
+    entry says why, no file is made, and the writer is not faulted by it."""
     never = rid()
     write_spool(tmp_path, [intent_line(never, endpoint, body)])
     r = make(tmp_path)
     r.start()
     try:
         assert r.wait_idle(60)
-        assert r.catalog.get(never) is None
+        entry = r.catalog.get(never)
+        assert entry.status == "failed" and "ReplayError" in entry.error
         assert not list(r.root.glob(f"*/{never}.rrd"))
-        assert sample(r, "asrs_recordings_failed_total", endpoint=endpoint, stage="render") == 0
-        assert r.ready()[0]  # the writer is not faulted by it
+        assert sample(r, "asrs_recordings_failed_total", endpoint=endpoint, stage="render") == 1
+        assert r.ready()[0]
         assert wait_until(lambda: spool_bytes(r) == 0)
+    finally:
+        r.stop()
+
+
+def test_a_recomputed_response_uses_the_servers_settings(tmp_path, make_client, client):
+    """Settings built in code (here a warehouse file), not in the environment, reach the
+    writer that recomputes: the recording shows this warehouse, not the demo."""
+    cfg = client.get("/warehouse").json()["config"]
+    cfg.update(name="aisle 7", bays=4, levels=3)
+    (tmp_path / "wh.json").write_text(json.dumps(cfg))
+    settings = Settings(
+        recordings_dir=tmp_path / "rec", warmup=False, warehouse_file=tmp_path / "wh.json"
+    )
+    body = {"warehouse": True, "jobs": [{"kind": "single", "location": [3.0, 2.0]}]}
+    with make_client(settings) as c:
+        answer = c.post("/cycle-time", json=body).json()
+    assert answer["rack"] != client.post("/cycle-time", json=body).json()["rack"]
+    lost = rid()
+    write_spool(tmp_path, [intent_line(lost, "cycle-time", body)])
+    r = Recorder(settings.model_copy(update={"recording_writer": "thread"}))
+    r.start()
+    try:
+        assert r.wait_idle(60)
+        rec = rrd.read(rrd_path(r, lost))
+        recomputed = document_json(rec, "/response")
+        assert recomputed["rack"] == answer["rack"]
+        assert recomputed["jobs"] == answer["jobs"]
+    finally:
+        r.stop()
+
+
+def test_an_unreadably_deep_intent_does_not_stop_a_restart(tmp_path):
+    """A body nested as deep as orjson allows (the route rejects it) left in the spool by a
+    kill: recovery skips the line instead of failing to start."""
+    deep = b'{"a":' + b"[" * 1020 + b"]" * 1020 + b"}"
+    r = make(tmp_path)
+    r.start()
+    try:
+        assert r.open("echo", rid(), deep).state == "open"  # never finished, never withdrawn
+        kept = rid()
+        assert r.submit("echo", kept, REQ, RESP) == "kept"
+        assert r.wait_idle(10)
+    finally:
+        r._compact = lambda force=False: None  # as if killed: the spool stays as it is
+        r.stop()
+    again = make(tmp_path)
+    again.start()
+    try:
+        assert again.ready()[0] and again.wait_idle(30)
+        assert again.catalog.get(kept).status == "kept"
+    finally:
+        again.stop()
+
+
+def test_a_failed_reply_from_the_helper_vouches_for_nothing_after_it(tmp_path):
+    """Replies are cumulative only while every fsync succeeds: after ``(5, False)`` a later
+    ``(8, True)`` (Linux reports an fsync error once) must not cover tokens 3 to 8."""
+    from service.spool_sync import REPLY
+
+    r = make(tmp_path)
+    r.start()
+    link = r._fsync
+    try:
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        fake = recorder_mod._FsyncLink(link.proc, to_w, from_r)
+        os.write(from_w, REPLY.pack(2, True) + REPLY.pack(5, False) + REPLY.pack(8, True))
+        assert fake.wait(2)
+        assert not fake.wait(3) and not fake.wait(8)
+        assert fake.wait(1)  # known good before the failure
+        for fd in (to_r, to_w, from_r, from_w):
+            os.close(fd)
+    finally:
+        r.stop()
+
+
+def test_after_a_failed_fsync_the_segment_is_not_trusted_again(tmp_path, monkeypatch):
+    """Two intents in one segment, the helper gone; the first fsync fails, the second would
+    return 0 (the kernel reports a writeback error once): both requests say failed."""
+    r = make(tmp_path)
+    r.start()
+    try:
+        r._fsync.proc.kill()
+        r._fsync.proc.wait()
+        a = r.open("echo", rid(), json.dumps(REQ).encode())
+        b = r.open("echo", rid(), json.dumps(REQ).encode())
+        assert a.segment is b.segment
+        calls = []
+        real = os.fdatasync
+
+        def once(fd):
+            calls.append(fd)
+            if len(calls) == 1:
+                raise OSError(errno.EIO, "Input/output error")
+            real(fd)
+
+        monkeypatch.setattr(recorder_mod.os, "fdatasync", once)
+        assert a.finish(REQ, RESP) == "failed"
+        assert b.finish(REQ, RESP) == "failed"
+        assert len(calls) == 1  # b was refused without asking the disk again
+        a.done()
+        b.done()
+        c = r.open("echo", rid(), json.dumps(REQ).encode())  # a new segment
+        assert c.segment is not a.segment and c.finish(REQ, RESP) == "kept"
+        c.done()
+        assert r.wait_idle(10)
+    finally:
+        r.stop()
+
+
+def test_a_failed_recovery_is_retried_without_losing_what_it_had_read(tmp_path, monkeypatch):
+    """An I/O error on the second of two recovered segments: the recorder reports a fault,
+    and its retry renders the entries of both."""
+    ids = [rid(), rid()]
+    spool = tmp_path / "rec" / SPOOL_DIR
+    spool.mkdir(parents=True)
+    for k, i in enumerate(ids):
+        line = Recorder._encode("echo", i, time.time_ns(), REQ, RESP)
+        (spool / f"{k + 1:012d}.jsonl").write_bytes(line)
+    calls = []
+    real = os.fdatasync
+
+    def second_fails(fd):
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(errno.EIO, "Input/output error")
+        real(fd)
+
+    monkeypatch.setattr(recorder_mod.os, "fdatasync", second_fails)
+    r = make(tmp_path)
+    r.start()
+    try:
+        assert not r.ready()[0]  # faulted: the recordings dir is not usable
+        assert wait_until(lambda: r.ready()[0], timeout=20)  # the maintenance tick retries
+        assert r.wait_idle(30)
+        for i in ids:
+            assert rrd.read(rrd_path(r, i)).complete
+    finally:
+        r.stop()
+
+
+def test_withdrawn_requests_by_the_thousand_never_block_the_request_path(tmp_path):
+    """Nobody reads the helper's replies for withdrawn requests; the helper must not block
+    on them (and then stop reading requests, and then block the request thread)."""
+    r = make(tmp_path)
+    r.start()
+    try:
+        body = json.dumps(REQ).encode()
+        done = threading.Event()
+
+        def withdraw_many():
+            for _ in range(15_000):  # more replies than a pipe holds
+                r.open("echo", rid(), body).done()
+            done.set()
+
+        threading.Thread(target=withdraw_many, daemon=True).start()
+        assert done.wait(120), "the request path blocked"
+        ticket = r.open("echo", rid(), body)
+        assert ticket.token > 0 and ticket.finish(REQ, RESP) == "kept"
+        assert r._fsync.usable and r._fsync._durable >= ticket.token
+        ticket.done()
+        assert r.wait_idle(10)
     finally:
         r.stop()
 
@@ -249,3 +415,24 @@ def test_each_recorded_endpoint_opens_its_recording_when_the_body_arrives(
     ((_, bad_id, bad_ticket),) = opened[1:]
     assert bad_ticket.state == "cancelled"  # withdrawn by the middleware
     assert recorder.catalog.get(bad_id) is None
+
+
+def test_a_large_body_is_recorded_in_one_line_at_the_end(client, monkeypatch):
+    """Past ``_INTENT_MAX_BYTES`` no intent is spooled when the body arrives (a large body that
+    fails validation costs no spooled copy and fsync); the recording is kept all the same."""
+    recorder = client.app.state.recorder
+    opened = []
+    real = Recorder.open
+    monkeypatch.setattr(
+        Recorder, "open", lambda self, *a: opened.append(ticket := real(self, *a)) or ticket
+    )
+    times = [k * 1e-3 for k in range(40_000)]  # about 0.5 MB of JSON
+    body = {**PLAN, "at_times": times}
+    assert len(json.dumps(body)) > recorder_mod._INTENT_MAX_BYTES
+    r = client.post("/plan", json=body)
+    assert r.status_code == 200, r.text
+    assert opened == [None] and r.json()["recording"] == "kept"
+    assert recorder.wait_idle(30)
+    rec = rrd.read(recorder.lookup(r.json()["recording_id"])[1])
+    t, _ = rec.scalars("/plan/position")
+    assert len(t) == len(times)

@@ -1321,8 +1321,14 @@ def _sphere_box(rs, rbox, pen, flip, out):
     r_box = rbox[RAD]
     inside = qx == lx and qy == ly and qz == lz
     if not inside:
-        # box core point wq, sphere centre c: core distance and direction box -> sphere
-        ex, ey, ez = rs[T] - wqx, rs[T + 1] - wqy, rs[T + 2] - wqz
+        # box core point wq, sphere centre c: core distance and direction box -> sphere, from
+        # the local offset l - q (exactly 0 along the axes not clamped), not from c - wq: for a
+        # centre a nanometre off a face, c - wq is all rounding error across the face, and a
+        # direction tilted by it meets the face's far corners (support off by size x tilt)
+        dx, dy, dz = lx - qx, ly - qy, lz - qz
+        ex = rbox[M] * dx + rbox[M + 1] * dy + rbox[M + 2] * dz
+        ey = rbox[M + 3] * dx + rbox[M + 4] * dy + rbox[M + 5] * dz
+        ez = rbox[M + 6] * dx + rbox[M + 7] * dy + rbox[M + 8] * dz
         dc = math.sqrt(ex * ex + ey * ey + ez * ez)
         if dc > 0.0:
             nx, ny, nz = ex / dc, ey / dc, ez / dc

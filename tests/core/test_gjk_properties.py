@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from core.geometry import (
@@ -198,6 +198,10 @@ sphere_box = st.tuples(size, st.tuples(size, size, size), vec, vec, quats, st.fl
 
 
 @given(sphere_box)
+# a centre 2 nm off a face of a box turned by pi - 2e-9: the closed form's normal came from a
+# 2 nm world difference, tilted by its rounding, and its support missed the depth by 4 nm
+@example((1.0, (1.0, 1.0, 1.0), np.zeros(3), np.array([1.0, 0.0, 1.0]), (0.0, 1.0, 0.0, 1e-9), 0.0))
+@example((1.0, (1.0, 1.0, 1.0), np.zeros(3), np.array([0.0, 1.0, 1.0]), (1.0, 0.0, 1.0, 1e-9), 0.0))
 def test_sphere_box_closed_form_equals_gjk(case) -> None:
     r, h, pa, pb, q, margin = case
     s = Body(Sphere(r), pa * 2.0)
@@ -211,10 +215,14 @@ def test_sphere_box_closed_form_equals_gjk(case) -> None:
         if fast.distance > 1e-9:  # the direction is unique when apart
             np.testing.assert_allclose(fast.normal, general.normal, atol=1e-6)
         elif fast.colliding:  # when penetrating, several directions may be least: each works
-            for res in (fast, general):
+            # EPA's normal is the normal of a Minkowski face whose vertices can be nanometres
+            # apart (a box turned by pi - 1e-9, the centre on its face): its direction is then
+            # known to ~1e-16 / 1e-9 rad, and the support along it to ~1e-7 (the depth itself
+            # is exact, checked above); the closed form's comes from the face itself
+            for res, tol in ((fast, 1e-9), (general, 1e-7)):
                 n = res.normal
                 along = x.support(n) @ n - y.support(-n) @ n
-                assert along == pytest.approx(res.penetration_depth, abs=1e-9)
+                assert along == pytest.approx(res.penetration_depth, abs=tol)
 
 
 @given(st.tuples(size, size, vec, vec))

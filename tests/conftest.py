@@ -25,9 +25,9 @@ hsettings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 hsettings.register_profile("dev", deadline=None, max_examples=60)
-hsettings.load_profile(
-    "ci" if os.environ.get("CI") else os.environ.get("HYPOTHESIS_PROFILE", "dev")
-)
+# ``make test`` is the same suite for everyone, CI or not: derandomized. ``HYPOTHESIS_PROFILE=dev``
+# explores new random examples (and replays failures kept in .hypothesis/).
+hsettings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture

@@ -50,6 +50,22 @@ def spool_lines(r: Recorder) -> list[dict]:
     ]
 
 
+def fail_fsync(monkeypatch, number: int) -> list[int]:
+    """The recorder's ``number``-th ``fdatasync`` from now raises EIO (0: none does). Returns
+    the descriptors of every call, as they come."""
+    calls: list[int] = []
+    real = os.fdatasync
+
+    def fdatasync(fd):
+        calls.append(fd)
+        if len(calls) == number:
+            raise OSError(errno.EIO, "Input/output error")
+        real(fd)
+
+    monkeypatch.setattr(recorder_mod.os, "fdatasync", fdatasync)
+    return calls
+
+
 def document_json(rec: rrd.Recording, entity: str) -> dict:
     text = rec.text(entity)
     return json.loads(text.split("```json\n", 1)[1].rsplit("\n```", 1)[0])
@@ -58,9 +74,7 @@ def document_json(rec: rrd.Recording, entity: str) -> dict:
 def test_an_opened_recording_is_kept_and_its_intent_fsynced_by_the_helper(tmp_path, monkeypatch):
     r = make(tmp_path)
     r.start()
-    local = []
-    real = os.fdatasync
-    monkeypatch.setattr(recorder_mod.os, "fdatasync", lambda fd: local.append(fd) or real(fd))
+    local = fail_fsync(monkeypatch, 0)  # none fails: only counted
     try:
         helper = r._fsync
         assert helper is not None and helper.proc.poll() is None
@@ -128,9 +142,7 @@ def test_without_the_helper_the_request_fsyncs_itself(tmp_path, monkeypatch):
     try:
         r._fsync.proc.kill()
         r._fsync.proc.wait()
-        local = []
-        real = os.fdatasync
-        monkeypatch.setattr(recorder_mod.os, "fdatasync", lambda fd: local.append(fd) or real(fd))
+        local = fail_fsync(monkeypatch, 0)  # none fails: only counted
         states = []
         for _ in range(3):
             ticket = r.open("echo", rid(), json.dumps(REQ).encode())
@@ -295,16 +307,7 @@ def test_after_a_failed_fsync_the_segment_is_not_trusted_again(tmp_path, monkeyp
         a = r.open("echo", rid(), json.dumps(REQ).encode())
         b = r.open("echo", rid(), json.dumps(REQ).encode())
         assert a.segment is b.segment
-        calls = []
-        real = os.fdatasync
-
-        def once(fd):
-            calls.append(fd)
-            if len(calls) == 1:
-                raise OSError(errno.EIO, "Input/output error")
-            real(fd)
-
-        monkeypatch.setattr(recorder_mod.os, "fdatasync", once)
+        calls = fail_fsync(monkeypatch, 1)
         assert a.finish(REQ, RESP) == "failed"
         assert b.finish(REQ, RESP) == "failed"
         assert len(calls) == 1  # b was refused without asking the disk again
@@ -327,16 +330,7 @@ def test_a_failed_recovery_is_retried_without_losing_what_it_had_read(tmp_path, 
     for k, i in enumerate(ids):
         line = Recorder._encode("echo", i, time.time_ns(), REQ, RESP)
         (spool / f"{k + 1:012d}.jsonl").write_bytes(line)
-    calls = []
-    real = os.fdatasync
-
-    def second_fails(fd):
-        calls.append(fd)
-        if len(calls) == 2:
-            raise OSError(errno.EIO, "Input/output error")
-        real(fd)
-
-    monkeypatch.setattr(recorder_mod.os, "fdatasync", second_fails)
+    fail_fsync(monkeypatch, 2)  # the second segment's
     r = make(tmp_path)
     r.start()
     try:

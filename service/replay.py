@@ -5,9 +5,12 @@ request and response together (its *entry* line) just before the answer, fsynced
 request or by compaction (``service.recorder``). A SIGKILL cannot lose the entry line (it is
 in the page cache); when a power loss takes it, the writer asks this module for the entry: the
 body goes through the service's own app, in the writer process, with recording off, so the
-response comes from the very code that answered the client. It equals that answer unless the
-deployment changed in between (the code, or ``ASRS_WAREHOUSE_FILE``); the recording says it
-was recomputed.
+response comes from the very code that answered the client, with the server's settings
+(:func:`configure`). It equals that answer unless the deployment changed in between (the code,
+or the warehouse file's contents); the recording says it was recomputed. The same path meets
+an intent whose request was still computing when the server died: that request was never
+answered, a 200 replay gives a recording nobody was promised, and a failing one (``ReplayError``)
+a ``failed`` entry.
 """
 
 from __future__ import annotations

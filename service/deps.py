@@ -9,12 +9,23 @@ import orjson
 from fastapi import Depends, Request, Response
 from pydantic import BaseModel
 
+from schemas.cycle_time import CycleTimeRequest
+from schemas.distance import DistanceRequest
+from schemas.plan import PlanRequest
+from schemas.simulate import SimulateRequest
 from service.recorder import Recorder
 
 _RECORDING_FIELDS = {"recording_id", "recording"}
-#: The recorded endpoints, by path: the request-context middleware opens their recordings
-#: (``Recorder.open``) as soon as the body is in, and their routes finish them here.
-RECORDED_PATHS = {f"/{name}": name for name in ("cycle-time", "distance", "plan", "simulate")}
+#: The recorded endpoints and their request bodies: the request-context middleware opens their
+#: recordings (``Recorder.open``) as soon as the body is in, their routes finish them here,
+#: and ``service.replay`` validates a spooled body with the same model.
+RECORDED: dict[str, type[BaseModel]] = {
+    "cycle-time": CycleTimeRequest,
+    "distance": DistanceRequest,
+    "plan": PlanRequest,
+    "simulate": SimulateRequest,
+}
+RECORDED_PATHS = {f"/{name}": name for name in RECORDED}
 
 
 async def get_recorder(request: Request) -> Recorder:

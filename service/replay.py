@@ -92,20 +92,6 @@ async def _call(app: Any, path: str, body: bytes) -> tuple[int, bytes]:
     return status, b"".join(chunks)
 
 
-def _request_models() -> dict[str, Any]:
-    from schemas.cycle_time import CycleTimeRequest
-    from schemas.distance import DistanceRequest
-    from schemas.plan import PlanRequest
-    from schemas.simulate import SimulateRequest
-
-    return {
-        "cycle-time": CycleTimeRequest,
-        "distance": DistanceRequest,
-        "plan": PlanRequest,
-        "simulate": SimulateRequest,
-    }
-
-
 def recompute(endpoint: str, body: bytes) -> tuple[dict[str, Any], dict[str, Any]]:
     """The request (validated, as the route spools it) and the response body (without the
     recording fields) that ``POST /<endpoint>`` gives for the client's ``body``.
@@ -113,7 +99,9 @@ def recompute(endpoint: str, body: bytes) -> tuple[dict[str, Any], dict[str, Any
     Raises :class:`ReplayError` unless the answer is 200: such a request was never answered
     with a recording id (its route failed, or it was still computing when the server died).
     """
-    model = _request_models().get(endpoint)
+    from service.deps import RECORDED  # here: deps imports the recorder, which imports us
+
+    model = RECORDED.get(endpoint)
     if model is None:
         raise ReplayError(f"no endpoint /{endpoint} to replay")
     status, raw = asyncio.run(_call(_app(), f"/{endpoint}", body))

@@ -1683,7 +1683,11 @@ class _Writer:
             return entry["request"], entry["response"], None
         from service import replay
 
-        request, response = replay.recompute(endpoint, json.dumps(entry["body"]).encode())
+        try:
+            body = json.dumps(entry["body"]).encode()
+        except RecursionError as exc:  # as deep as orjson lets in: no route would take it
+            raise ReplayError("the spooled body is nested too deep to replay") from exc
+        request, response = replay.recompute(endpoint, body)
         note = (
             "The response shown was recomputed from the request when the recording was made: "
             "the spooled answer was lost (a power loss after the request was answered)."

@@ -270,6 +270,7 @@ def test_an_unreadably_deep_intent_does_not_stop_a_restart(tmp_path):
     try:
         assert again.ready()[0] and again.wait_idle(30)
         assert again.catalog.get(kept).status == "kept"
+        assert again.ready()[0]  # its replay failed as a request, not as the writer
     finally:
         again.stop()
 

@@ -250,7 +250,6 @@ def bench_scene() -> list[tuple]:
 
 
 def main() -> None:
-    t0 = time.perf_counter()
     warm = warmup()
     pair_rows = bench_pairs()
     scene_rows = bench_scene()
@@ -309,7 +308,6 @@ def main() -> None:
         "per obstacle plus a handful of GJK calls); every obstacle "
         f"{b1 / b0:.0f}x (one compiled GJK per obstacle plus one result object each)."
     )
-    print(f"\n(bench_distance.py ran in {time.perf_counter() - t0:.0f} s)")
 
 
 if __name__ == "__main__":

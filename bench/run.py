@@ -2,7 +2,8 @@
 
 Each script prints one section to stdout; every figure in it is a ratio measured side by side in
 the same run, because the machines are noisy. Usage: ``make bench`` (or ``python bench/run.py
-[names...]`` to run only some, e.g. ``python bench/run.py cycle_time``).
+[names...]`` to rerun only some, e.g. ``python bench/run.py cycle_time``: the file keeps the
+other sections from their last run, each dated).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -36,11 +38,27 @@ def machine() -> str:
     )
 
 
+MARK = "<!-- {} -->"  # opens each script's section in the file
+
+
+def previous_sections() -> dict[str, str]:
+    """The sections of the existing file, by script name (those a partial run keeps)."""
+    try:
+        text = OUT.read_text()
+    except FileNotFoundError:
+        return {}
+    parts = re.split(r"^<!-- (bench_\w+\.py) -->\n", text, flags=re.MULTILINE)
+    return {name: body.rstrip() + "\n" for name, body in zip(parts[1::2], parts[2::2], strict=True)}
+
+
 def main(argv: list[str]) -> int:
     scripts = sorted((ROOT / "bench").glob("bench_*.py"))
     if argv:
         scripts = [s for s in scripts if any(s.stem == f"bench_{a}" for a in argv)]
-    sections = []
+        if not scripts:
+            print(f"no bench/bench_<name>.py for {argv}", file=sys.stderr)
+            return 2
+    sections = previous_sections() if argv else {}
     failed = []
     for script in scripts:
         print(f"running {script.name} ...", file=sys.stderr, flush=True)
@@ -49,24 +67,25 @@ def main(argv: list[str]) -> int:
             [sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, timeout=900
         )
         took = time.perf_counter() - started
+        now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
         if proc.returncode != 0:
             failed.append(script.name)
             tail = "\n".join(proc.stderr.strip().splitlines()[-20:])
-            sections.append(
-                f"## {script.name}: FAILED (exit {proc.returncode})\n\n```\n{tail}\n```\n"
-            )
+            body = f"## {script.name}: FAILED (exit {proc.returncode})\n\n```\n{tail}\n```\n"
         else:
-            sections.append(proc.stdout.strip() + f"\n\n_{script.name} ran in {took:.1f} s._\n")
+            body = proc.stdout.strip() + f"\n\n_{script.name} ran in {took:.1f} s, {now}._\n"
+        sections[script.name] = body
         print(f"  {script.name}: {took:.1f} s, exit {proc.returncode}", file=sys.stderr)
-    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     header = (
         "# Benchmarks\n\n"
-        f"Written by `make bench` on {now}; machine: {machine()}.\n\n"
+        f"Written by `make bench`; machine: {machine()}. Each section says when it ran "
+        "(`python bench/run.py NAME...` reruns only some and keeps the others).\n\n"
         "Every figure is measured side by side with its reference in the same run and reported "
         "as a ratio; absolute times are given for context only, since the machines are noisy.\n"
     )
+    body = "\n".join(MARK.format(name) + "\n" + sections[name] for name in sorted(sections))
     OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(header + "\n" + "\n".join(sections))
+    OUT.write_text(header + "\n" + body)
     print(f"wrote {OUT.relative_to(ROOT)}", file=sys.stderr)
     return 1 if failed else 0
 

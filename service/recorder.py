@@ -308,6 +308,10 @@ class _Segment:
     #: An fsync of it failed: after an I/O error the kernel may have dropped dirty pages and
     #: a later fsync can return 0 all the same, so nothing not synced before counts as durable.
     broken: bool = False
+    #: Later segments holding cancel lines of lines in this one; each counts one pending
+    #: there until this one is emptied: a cancel compacted away first would let a restart
+    #: render (or recompute) what it withdrew.
+    holds: list[_Segment] = field(default_factory=list)
 
     @property
     def number(self) -> int:
@@ -696,7 +700,8 @@ class Recorder:
                 seg.pending -= 1
                 self._retire(intent)
                 self._release(seg)
-            self._cancel(ticket)  # a recovery must not render what the client was told failed
+            # a recovery must not render what the client was told failed
+            self._cancel(ticket, also=seg)
             self.metrics.recordings_failed.labels(endpoint, "spool").inc()
             return "failed"
         pins = (intent,)  # the intent stays until the entry is rendered: a power loss may
@@ -708,8 +713,12 @@ class Recorder:
             self._release(intent)
         return "kept"
 
-    def _cancel(self, ticket: Ticket) -> None:
-        """No recording for an opened request: a cancel line, and the intent is let go."""
+    def _cancel(self, ticket: Ticket, also: _Segment | None = None) -> None:
+        """No recording for an opened request: a cancel line, and the intent is let go.
+
+        ``also``: the segment of its entry line, if one was written. The cancel line stays
+        in the spool as long as the lines it withdraws (``_Segment.holds``).
+        """
         intent = ticket.segment
         assert intent is not None
         line = b'{"v":%d,"id":"%s","cancel":true}\n' % (_SPOOL_FORMAT, ticket.id.encode())
@@ -719,9 +728,18 @@ class Recorder:
             except OSError:
                 pass  # then a recovery recomputes it: a recording (or a failure) not promised
             else:
+                self._hold(seg, intent, also)
                 self._release(seg)
             intent.pending -= 1
             self._release(intent)
+
+    @staticmethod
+    def _hold(cancel: _Segment, *withdrawn: _Segment | None) -> None:
+        """Keep the segment of a cancel line until the segments of the lines it withdraws
+        are emptied (caller holds ``_lock``, or owns the segments)."""
+        for seg in {s for s in withdrawn if s is not None and s is not cancel}:
+            cancel.pending += 1
+            seg.holds.append(cancel)
 
     def _accept(self, job: _Job) -> None:
         """A durably spooled entry: pending in the catalog (``GET /recordings/{id}`` says so as
@@ -905,6 +923,9 @@ class Recorder:
                 return
             self._spool_bytes -= seg.size
             seg.size = 0
+        for held in seg.holds:  # the cancel lines of its lines are no longer needed
+            held.pending -= 1
+        seg.holds.clear()
 
     def _sync_dirty_days(self) -> None:
         for day in list(self._dirty_days):
@@ -983,7 +1004,7 @@ class Recorder:
             found.append((_Segment(path, None, size=len(data), closed=True), data))
         entries: dict[str, _Job] = {}
         intents: dict[str, _Job] = {}
-        cancelled: set[str] = set()
+        cancelled: dict[str, _Segment] = {}
         for seg, data in found:
             offset = 0
             for raw in data.splitlines(keepends=True):
@@ -993,7 +1014,7 @@ class Recorder:
                     continue
                 kind, job = parsed
                 if kind == "cancel":
-                    cancelled.add(job.id)
+                    cancelled[job.id] = seg
                 else:
                     (entries if kind == "entry" else intents)[job.id] = job
         jobs = {rid: job for rid, job in intents.items() if rid not in cancelled}
@@ -1004,6 +1025,9 @@ class Recorder:
             for seg, data in found:
                 self._segments.append(seg)
                 self._spool_bytes += len(data)
+            for rid, seg in cancelled.items():
+                withdrawn = (intents.get(rid), entries.get(rid))
+                self._hold(seg, *(job.segment for job in withdrawn if job is not None))
             for job in jobs.values():
                 job.segment.pending += 1
                 self._backlog += 1

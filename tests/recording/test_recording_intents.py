@@ -125,6 +125,39 @@ def test_a_cancelled_recording_keeps_nothing_now_or_after_a_restart(tmp_path):
         again.stop()
 
 
+def test_a_cancel_line_stays_in_the_spool_as_long_as_the_intent_it_withdraws(tmp_path):
+    """The cancel line lands in a later segment than its intent, whose segment another open
+    request keeps: compacting must not drop the cancel first, or a restart recomputes the
+    withdrawn request."""
+    r = make(tmp_path)
+    r.start()
+    gone, other = rid(), rid()
+    try:
+        withdrawn = r.open("echo", gone, json.dumps(REQ).encode())
+        still_open = r.open("echo", other, json.dumps(REQ).encode())
+        with r._lock:
+            r._retire(r._active)  # the next line starts a new segment
+        withdrawn.done()
+        r._compact(force=True)
+        segments = sorted((r.root / SPOOL_DIR).iterdir())
+        assert len(segments) == 2  # the intents', and the cancel line's
+        assert [json.loads(line) for line in segments[1].read_bytes().splitlines()] == [
+            {"v": 2, "id": gone, "cancel": True}
+        ]
+    finally:
+        r.stop()  # ``other`` is never finished: as if the server died computing it
+    assert still_open.state == "open"
+    again = make(tmp_path)
+    again.start()
+    try:
+        assert again.catalog.get(gone) is None  # withdrawn: not recomputed
+        assert wait_until(lambda: again.catalog.get(other).status == "failed")  # no echo route
+        # once the intents' segment is emptied, the cancel line's goes too
+        assert wait_until(lambda: spool_bytes(again) == 0)
+    finally:
+        again.stop()
+
+
 def test_a_body_that_is_not_a_json_object_opens_no_recording(tmp_path):
     r = make(tmp_path)
     r.start()

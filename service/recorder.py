@@ -401,6 +401,7 @@ class _Lane:
         self.handle = handle
         self.outstanding: dict[str, _Job] = {}  # guarded by the recorder's _lock
         self.fault: str | None = None  # reported by this writer
+        self.ready = False  # it has started (imported Rerun) and said so
         self.collector: threading.Thread | None = None
 
 
@@ -512,6 +513,15 @@ class Recorder:
             wait = self.settings.recording_drain_seconds if timeout is None else timeout
             self._stopping = True
             self._queue.put(_STOP)
+            # A writer still starting (importing Rerun: about a second) with nothing to
+            # render is stopped at once, not waited for: a short-lived app (a test, a
+            # restart loop) would otherwise stop as slowly as its writers start.
+            with self._lock:
+                idle = self._backlog == 0
+                starting = [lane for lane in self._lanes if not lane.ready and not lane.outstanding]
+            if idle:
+                for lane in starting:
+                    lane.handle.abort()
             if not self._exited.wait(wait):
                 log.warning(
                     "recording writers did not drain within %.1f s; rest stays in spool", wait
@@ -1127,6 +1137,7 @@ class Recorder:
         handle = _WriterHandle.start(self.mode, self.root, self.settings)
         with self._lock:
             lane.handle = handle
+            lane.ready = False
             outstanding = list(lane.outstanding.values())
         for job in outstanding:
             handle.send(job.wire())
@@ -1134,6 +1145,7 @@ class Recorder:
     def _apply(self, lane: _Lane, event: tuple) -> None:
         kind = event[0]
         if kind == "ready":
+            lane.ready = True
             if lane.fault == "writer died; restarting":
                 lane.fault = None
         elif kind == "fault":

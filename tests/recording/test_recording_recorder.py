@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import signal
 import threading
 import time
 import uuid
@@ -256,6 +257,25 @@ def test_stop_drains_the_backlog(tmp_path, monkeypatch):
     r.stop()
     assert all(rrd.is_complete(rrd_path(r, i)) for i in ids)
     assert r.submit("echo", rid(), REQ, RESP) == "failed"  # stopped: no new promises
+
+
+def test_stop_with_nothing_to_render_does_not_wait_for_writers_still_starting(tmp_path):
+    r = make(tmp_path, recording_writer="process")
+    r.start()
+    writers = [lane.handle.worker for lane in r._lanes]
+    r.stop()  # at once: the writers are still importing Rerun
+    assert [w.returncode for w in writers] == [-signal.SIGTERM] * len(writers)
+
+
+def test_stop_right_after_start_still_drains_what_was_accepted(tmp_path):
+    r = make(tmp_path, recording_writer="process")
+    r.start()
+    rec_id = rid()
+    assert r.submit("echo", rec_id, REQ, RESP) == "kept"
+    writers = [lane.handle.worker for lane in r._lanes]
+    r.stop()
+    assert rrd.is_complete(rrd_path(r, rec_id))
+    assert [w.returncode for w in writers] == [0] * len(writers)  # drained, then exited
 
 
 def test_stop_after_the_drain_timeout_leaves_the_rest_in_the_spool(tmp_path, monkeypatch):

@@ -1,11 +1,17 @@
 """Recording on vs off: request latency, sustained recordings per second, a 2,000-request burst.
 
 Two uvicorn servers (one worker each) run side by side on loopback, identical except for
-``ASRS_RECORDING_ENABLED``; the load generator is an httpx async client in this process.
+``ASRS_RECORDING_ENABLED``. The load generator runs in this process: a minimal HTTP/1.1
+keep-alive client on asyncio streams (:class:`RawClient`, what wrk does: pre-encoded requests,
+responses read by ``Content-Length``), which costs about a fifth of the CPU per request of an
+httpx client. On a 2-core machine that matters twice: the generator's CPU is taken from the
+server and the writers, and its own latency is added to both sides of the ratio, which hides
+what the recording adds. The httpx client's view of the latency is reported too.
 
 1. **Latency at a load the writers keep up with**: open-loop ``POST /plan`` at a fixed rate,
    rounds alternating between the two servers (the recording server's backlog is drained
-   before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio.
+   before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio;
+   then the same with httpx as the client.
 2. **Sustained rate**: open-loop load at increasing rates on the recording server; the
    sustained rate is the highest at which the writers keep up (recordings written per second
    equal to the rate, the backlog does not grow). Then closed-loop load at full speed on both
@@ -14,12 +20,14 @@ Two uvicorn servers (one worker each) run side by side on loopback, identical ex
 3. **Burst**: 2,000 requests at full speed; every acknowledged recording is then read back
    (footer found), and the time from the last response to an empty backlog is reported.
 
-Prints a Markdown section (see bench/run.py). Takes about two minutes.
+Prints a Markdown section (see bench/run.py). Takes about three minutes.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import json
 import os
 import socket
 import statistics
@@ -40,9 +48,11 @@ BODY = {  # a typical crane move: 2 axes, 101 samples (the default)
     "max_acceleration": 0.5,
     "synchronization": "time",
 }
+PAYLOAD = json.dumps(BODY).encode()
 RATE = 50.0  # [req/s] open-loop rate of part 1
-ROUNDS = 6
-ROUND_SECONDS = 4.0
+ROUNDS = 10  # alternating rounds per server: short ones follow the host's drifting speed
+ROUND_SECONDS = 2.5
+HTTPX_ROUNDS = 4
 STEPS = (60.0, 90.0, 120.0, 150.0, 180.0)  # [req/s] offered rates of part 2
 STEP_SECONDS = 6.0
 SUSTAIN_SECONDS = 6.0
@@ -106,29 +116,84 @@ def wait_drained(base: str, timeout: float = 120.0) -> float:
     raise RuntimeError("backlog did not drain")
 
 
-async def open_loop(base: str, rate: float, seconds: float) -> list[float]:
+class RawClient:
+    """Keep-alive HTTP/1.1 ``POST /plan`` over asyncio streams: one pre-encoded request,
+    responses read by ``Content-Length`` (the service always sends it). A pool of connections,
+    opened as needed and reused."""
+
+    def __init__(self, base: str) -> None:
+        hostport = base.split("//", 1)[1]
+        self.host, port = hostport.rsplit(":", 1)
+        self.port = int(port)
+        self.request = (
+            f"POST /plan HTTP/1.1\r\nHost: {hostport}\r\nContent-Type: application/json\r\n"
+            f"Content-Length: {len(PAYLOAD)}\r\n\r\n"
+        ).encode() + PAYLOAD
+        self.idle: list[tuple[asyncio.StreamReader, asyncio.StreamWriter]] = []
+        self.opened: list[asyncio.StreamWriter] = []
+
+    async def post(self) -> tuple[int, bytes]:
+        if self.idle:
+            reader, writer = self.idle.pop()
+        else:
+            reader, writer = await asyncio.open_connection(self.host, self.port)
+            self.opened.append(writer)
+        writer.write(self.request)
+        head = await reader.readuntil(b"\r\n\r\n")
+        status = int(head[9:12])
+        at = head.lower().index(b"content-length:") + 15
+        body = await reader.readexactly(int(head[at : head.index(b"\r\n", at)]))
+        self.idle.append((reader, writer))
+        return status, body
+
+    async def close(self) -> None:
+        for writer in self.opened:
+            writer.close()
+        for writer in self.opened:
+            with contextlib.suppress(OSError):
+                await writer.wait_closed()
+
+
+class HttpxClient:
+    """The same requests through an httpx async client (a typical Python client)."""
+
+    def __init__(self, base: str, connections: int = 64) -> None:
+        limits = httpx.Limits(max_connections=connections)
+        self.client = httpx.AsyncClient(base_url=base, limits=limits, timeout=60)
+
+    async def post(self) -> tuple[int, bytes]:
+        r = await self.client.post("/plan", json=BODY)
+        return r.status_code, r.content
+
+    async def close(self) -> None:
+        await self.client.aclose()
+
+
+async def open_loop(base: str, rate: float, seconds: float, client=RawClient) -> list[float]:
     """Requests at a fixed rate; latency [s] from each request's scheduled time."""
     latencies: list[float] = []
-    limits = httpx.Limits(max_connections=64)
-    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=30) as client:
+    c = client(base)
+    try:
         start = time.perf_counter() + 0.05
 
         async def one(at: float) -> None:
             await asyncio.sleep(max(0.0, at - time.perf_counter()))
-            r = await client.post("/plan", json=BODY)
-            assert r.status_code == 200, r.text
+            status, body = await c.post()
+            assert status == 200, body[:500]
             latencies.append(time.perf_counter() - at)
 
         await asyncio.gather(*(one(start + k / rate) for k in range(int(rate * seconds))))
+    finally:
+        await c.close()
     return latencies
 
 
 async def closed_loop(base: str, concurrency: int, *, seconds=None, count=None):
-    """Full-speed load; returns (responses, elapsed [s], recording states)."""
+    """Full-speed load; returns (recording states, recording ids, elapsed [s])."""
     states: list[str] = []
     ids: list[str] = []
-    limits = httpx.Limits(max_connections=concurrency)
-    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=60) as client:
+    c = RawClient(base)
+    try:
         started = time.perf_counter()
         todo = iter(range(count)) if count is not None else None
 
@@ -138,16 +203,34 @@ async def closed_loop(base: str, concurrency: int, *, seconds=None, count=None):
                     return
                 if seconds is not None and time.perf_counter() - started >= seconds:
                     return
-                r = await client.post("/plan", json=BODY)
-                assert r.status_code == 200, r.text
-                out = r.json()
+                status, body = await c.post()
+                assert status == 200, body[:500]
+                out = json.loads(body)
                 states.append(out["recording"])
                 if out["recording_id"]:
                     ids.append(out["recording_id"])
 
         await asyncio.gather(*(worker() for _ in range(concurrency)))
         elapsed = time.perf_counter() - started
+    finally:
+        await c.close()
     return states, ids, elapsed
+
+
+def alternate(on_base: str, off_base: str, rounds: int, client) -> tuple[list, list, list]:
+    """Open-loop rounds, recording server then the other, ``rounds`` times: latencies of
+    each, and the p50 ratio of each pair of rounds."""
+    lat_on: list[float] = []
+    lat_off: list[float] = []
+    ratios: list[float] = []
+    for _ in range(rounds):
+        on_round = asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS, client))
+        wait_drained(on_base)
+        off_round = asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS, client))
+        ratios.append(statistics.median(on_round) / statistics.median(off_round))
+        lat_on += on_round
+        lat_off += off_round
+    return lat_on, lat_off, ratios
 
 
 def pct(values: list[float], q: float) -> float:
@@ -164,19 +247,12 @@ def main() -> None:
             asyncio.run(closed_loop(base, 4, count=200))
         wait_drained(on_base)
 
-        # 1. latency, alternating rounds
-        lat_on: list[float] = []
-        lat_off: list[float] = []
-        round_ratios: list[float] = []  # p50 on / p50 off of each round: the noise, in view
-        for _ in range(ROUNDS):
-            on_round = asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS))
-            wait_drained(on_base)
-            off_round = asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS))
-            round_ratios.append(statistics.median(on_round) / statistics.median(off_round))
-            lat_on += on_round
-            lat_off += off_round
+        # 1. latency, alternating rounds (round_ratios: the noise, in view)
+        lat_on, lat_off, round_ratios = alternate(on_base, off_base, ROUNDS, RawClient)
         p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
         p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
+        hx_on, hx_off, hx_ratios = alternate(on_base, off_base, HTTPX_ROUNDS, HttpxClient)
+        hx50_on, hx50_off = statistics.median(hx_on), statistics.median(hx_off)
 
         # 2. sustained: offered rates; the writers keep up when written/s ~ rate
         steps = []
@@ -230,21 +306,25 @@ def main() -> None:
             proc.wait(60)
 
     ratio = p50_on / p50_off
+    added = (p50_on - p50_off) * 1e3
     kept = states.count("kept")
     print("## Recording: overhead on the request path, writer throughput, burst\n")
     print(
         "Two uvicorn servers (1 worker each), identical but for `ASRS_RECORDING_ENABLED`, on "
         "loopback, the recording one with its default 2 writer processes "
-        "(`ASRS_RECORDING_WRITERS`); `POST /plan` with 2 axes and 101 samples; httpx async "
-        "load generator in the same machine. Machine noise: the figures that matter are the "
-        "ratios, measured side by side in this run (the load generator shares the 2 cores).\n"
+        "(`ASRS_RECORDING_WRITERS`); `POST /plan` with 2 axes and 101 samples. The load "
+        "generator, in the same machine, is a minimal keep-alive HTTP/1.1 client on asyncio "
+        "streams (like wrk: pre-encoded requests), so that its own CPU and latency take as "
+        "little as possible from the comparison; an httpx client's view is the third row. "
+        "Machine noise: the figures that matter are the ratios, measured side by side in this "
+        "run (the load generator shares the 2 cores).\n"
     )
     print("| measure | recording on | recording off | ratio on/off | target |")
     print("|---|---|---|---|---|")
     print(
         f"| p50 latency at {RATE:.0f} req/s open loop ({len(lat_on)} + {len(lat_off)} requests, "
         f"{ROUNDS} alternating rounds) | {p50_on * 1e3:.2f} ms | {p50_off * 1e3:.2f} ms "
-        f"| **{ratio:.2f}** | ≤ {TARGET_RATIO:.2f} |"
+        f"| **{ratio:.2f}** ({added:+.2f} ms) | ≤ {TARGET_RATIO:.2f} |"
     )
     print(
         f"| p50 ratio of each round alone (min, median, max) | | "
@@ -254,6 +334,12 @@ def main() -> None:
     print(
         f"| p90 latency, same runs | {p90_on * 1e3:.2f} ms | {p90_off * 1e3:.2f} ms "
         f"| {p90_on / p90_off:.2f} | |"
+    )
+    print(
+        f"| p50 latency with an httpx async client as the load generator ({len(hx_on)} + "
+        f"{len(hx_off)} requests, {HTTPX_ROUNDS} alternating rounds; rounds "
+        f"{min(hx_ratios):.2f} to {max(hx_ratios):.2f}) | {hx50_on * 1e3:.2f} ms "
+        f"| {hx50_off * 1e3:.2f} ms | {hx50_on / hx50_off:.2f} | |"
     )
     print(
         f"| HTTP throughput at full speed, {CONCURRENCY} concurrent, {SUSTAIN_SECONDS:.0f} s "

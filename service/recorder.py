@@ -62,6 +62,7 @@ import contextlib
 import ctypes
 import errno
 import functools
+import gc
 import json
 import logging
 import os
@@ -1584,6 +1585,12 @@ class _Writer:
         from service import recording  # Rerun is imported by the writer only
 
         self.recording = recording
+        if threading.current_thread() is threading.main_thread():  # a process of its own
+            # What is alive now (Rerun, numpy, pyarrow: ~10^5 objects) lives as long as the
+            # process: the cyclic collector no longer traverses it at each full collection
+            # (perf: the collector fell from ~4.7 % to ~1.3 % of a writer's CPU). A writer
+            # thread (tests) shares the server's heap, which is left alone.
+            gc.freeze()
         live = LiveLink(self.rerun_url) if self.rerun_url else None
         self.emit("ready")
         try:

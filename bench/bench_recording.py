@@ -133,13 +133,20 @@ class RawClient:
         self.opened: list[asyncio.StreamWriter] = []
 
     async def post(self) -> tuple[int, bytes]:
-        if self.idle:
+        reused = bool(self.idle)
+        if reused:
             reader, writer = self.idle.pop()
         else:
             reader, writer = await asyncio.open_connection(self.host, self.port)
             self.opened.append(writer)
         writer.write(self.request)
-        head = await reader.readuntil(b"\r\n\r\n")
+        try:
+            head = await reader.readuntil(b"\r\n\r\n")
+        except (asyncio.IncompleteReadError, ConnectionError):
+            if not reused:
+                raise
+            writer.close()  # the server closed it while idle (keep-alive timeout): anew
+            return await self.post()
         status = int(head[9:12])
         at = head.lower().index(b"content-length:") + 15
         body = await reader.readexactly(int(head[at : head.index(b"\r\n", at)]))

@@ -309,10 +309,10 @@ class _Segment:
     #: An fsync of it failed: after an I/O error the kernel may have dropped dirty pages and
     #: a later fsync can return 0 all the same, so nothing not synced before counts as durable.
     broken: bool = False
-    #: Later segments holding cancel lines of lines in this one; each counts one pending
-    #: there until this one is emptied: a cancel compacted away first would let a restart
-    #: render (or recompute) what it withdrew.
-    holds: list[_Segment] = field(default_factory=list)
+    #: Its cancel lines that withdraw lines of older segments, with those segments: while one
+    #: of them is in the spool, the cancel line must be too, or a restart would render (or
+    #: recompute) what it withdrew. Emptying this segment copies them to the active one.
+    cancels: list[tuple[bytes, tuple[_Segment, ...]]] = field(default_factory=list)
 
     @property
     def number(self) -> int:
@@ -728,29 +728,34 @@ class Recorder:
         """No recording for an opened request: a cancel line, and the intent is let go.
 
         ``also``: the segment of its entry line, if one was written. The cancel line stays
-        in the spool as long as the lines it withdraws (``_Segment.holds``).
+        in the spool as long as the lines it withdraws (``_Segment.cancels``).
         """
         intent = ticket.segment
         assert intent is not None
-        line = b'{"v":%d,"id":"%s","cancel":true}\n' % (_SPOOL_FORMAT, ticket.id.encode())
+        line = _cancel_line(ticket.id)
         with self._lock:
             try:
                 seg, _, _ = self._append_locked(line, cap=False, entry=False)
             except OSError:
                 pass  # then a recovery recomputes it: a recording (or a failure) not promised
             else:
-                self._hold(seg, intent, also)
+                self._note_cancel(seg, line, intent, also)
                 self._release(seg)
             intent.pending -= 1
             self._release(intent)
 
     @staticmethod
-    def _hold(cancel: _Segment, *withdrawn: _Segment | None) -> None:
-        """Keep the segment of a cancel line until the segments of the lines it withdraws
-        are emptied (caller holds ``_lock``, or owns the segments)."""
-        for seg in {s for s in withdrawn if s is not None and s is not cancel}:
-            cancel.pending += 1
-            seg.holds.append(cancel)
+    def _note_cancel(seg: _Segment, line: bytes, *withdrawn: _Segment | None) -> None:
+        """Remember that the cancel ``line`` in ``seg`` withdraws lines of ``withdrawn``
+        (caller holds ``_lock``, or owns the segments)."""
+        older = tuple({w for w in withdrawn if w is not None and w is not seg})
+        if older:
+            seg.cancels.append((line, older))
+
+    def _live_cancels(self, seg: _Segment) -> list[tuple[bytes, tuple[_Segment, ...]]]:
+        """The cancel lines of ``seg`` still needed: a segment they withdraw from is still in
+        the spool (caller holds ``_lock``)."""
+        return [c for c in seg.cancels if any(w in self._segments for w in c[1])]
 
     def _accept(self, job: _Job) -> None:
         """A durably spooled entry: pending in the catalog (``GET /recordings/{id}`` says so as
@@ -899,6 +904,7 @@ class Recorder:
                 for seg in self._segments
                 if (seg.size or seg.closed) and not seg.pending and not seg.inflight
                 and (force or seg.closed or seg.size >= _COMPACT_BYTES)
+                and (seg.closed or not self._live_cancels(seg))
             ]  # fmt: skip
         if not todo:
             return
@@ -909,7 +915,7 @@ class Recorder:
             log.error("cannot sync the recordings' indexes (%s); the spool keeps them", exc)
             return
         with self._lock:
-            for seg, written in todo:
+            for seg, written in todo:  # oldest first: what a cancel withdraws goes before it
                 if not seg.pending and not seg.inflight and seg.written == written:
                     self._empty(seg)
             self.metrics.spool_bytes.set(self._spool_bytes)
@@ -919,6 +925,17 @@ class Recorder:
         if seg not in self._segments:
             return  # emptied already, by a concurrent compaction
         if seg.closed:
+            # Its cancel lines still needed move on to the active segment first (which is not
+            # truncated while they are needed): so one pinned segment pins its own lines,
+            # never the segments after it. Written before the unlink, they survive a kill in
+            # between; like every cancel line, they are not fsynced.
+            for line, withdrawn in self._live_cancels(seg):
+                try:
+                    moved, _, _ = self._append_locked(line, cap=False, entry=False)
+                except OSError:
+                    continue  # then a restart recomputes that request: a recording not promised
+                moved.cancels.append((line, withdrawn))
+                self._release(moved)
             if seg.fd is not None:
                 os.close(seg.fd)
                 seg.fd = None
@@ -934,9 +951,7 @@ class Recorder:
                 return
             self._spool_bytes -= seg.size
             seg.size = 0
-        for held in seg.holds:  # the cancel lines of its lines are no longer needed
-            held.pending -= 1
-        seg.holds.clear()
+        seg.cancels.clear()
 
     def _sync_dirty_days(self) -> None:
         for day in list(self._dirty_days):
@@ -1038,7 +1053,9 @@ class Recorder:
                 self._spool_bytes += len(data)
             for rid, seg in cancelled.items():
                 withdrawn = (intents.get(rid), entries.get(rid))
-                self._hold(seg, *(job.segment for job in withdrawn if job is not None))
+                self._note_cancel(
+                    seg, _cancel_line(rid), *(job.segment for job in withdrawn if job)
+                )
             for job in jobs.values():
                 job.segment.pending += 1
                 self._backlog += 1
@@ -1907,6 +1924,11 @@ def _probe(root: Path) -> None:
         os.close(fd)
         with contextlib.suppress(OSError):
             path.unlink()
+
+
+def _cancel_line(rid: str) -> bytes:
+    """The spool line that withdraws request ``rid``'s intent (and entry, if any)."""
+    return b'{"v":%d,"id":"%s","cancel":true}\n' % (_SPOOL_FORMAT, rid.encode())
 
 
 def _loads(raw: bytes) -> Any:

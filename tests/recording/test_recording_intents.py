@@ -158,6 +158,42 @@ def test_a_cancel_line_stays_in_the_spool_as_long_as_the_intent_it_withdraws(tmp
         again.stop()
 
 
+def test_a_pinned_segment_pins_its_own_lines_not_the_segments_after_it(tmp_path):
+    """Segment 1 is kept by a request still open; the cancel of another request's intent
+    there is in segment 2, which then has nothing else left: segment 2 goes, its cancel
+    line moves to the active segment, and a restart still withdraws that request."""
+    r = make(tmp_path)
+    r.start()
+    gone, other = rid(), rid()
+    spool = r.root / SPOOL_DIR
+    try:
+        withdrawn = r.open("echo", gone, json.dumps(REQ).encode())
+        still_open = r.open("echo", other, json.dumps(REQ).encode())
+        with r._lock:
+            r._retire(r._active)
+        withdrawn.done()  # its cancel line starts segment 2
+        first, second = sorted(spool.iterdir())
+        with r._lock:
+            r._retire(r._active)
+        r._compact(force=True)
+        assert first.exists() and not second.exists()
+        (third,) = sorted(set(spool.iterdir()) - {first})
+        assert [json.loads(line) for line in third.read_bytes().splitlines()] == [
+            {"v": 2, "id": gone, "cancel": True}
+        ]
+    finally:
+        r.stop()
+    assert still_open.state == "open"
+    again = make(tmp_path)
+    again.start()
+    try:
+        assert again.catalog.get(gone) is None
+        assert wait_until(lambda: again.catalog.get(other).status == "failed")
+        assert wait_until(lambda: spool_bytes(again) == 0)
+    finally:
+        again.stop()
+
+
 def test_a_body_that_is_not_a_json_object_opens_no_recording(tmp_path):
     r = make(tmp_path)
     r.start()

@@ -101,6 +101,9 @@ _EPS = 2.220446049250313e-16
 _NOISE = 32.0 * _EPS
 #: Relative threshold below which the Minkowski difference counts as flat / collinear / a point.
 _FLAT_REL = 1e-12
+#: Core distances below ``_TOUCH_REL`` times the bodies' size take the normal from EPA: the
+#: direction of v is then ~1e-16 / |v| rad off, over 1e-8 rad.
+_TOUCH_REL = 1e-8
 
 # ---- pack ------------------------------------------------------------------------------------
 
@@ -1448,6 +1451,22 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
         vz = lam[0] * S[0, 2] + lam[1] * S[1, 2] + lam[2] * S[2, 2] + lam[3] * S[3, 2]
         lv = math.sqrt(vx * vx + vy * vy + vz * vz)
         nx, ny, nz = -vx / lv, -vy / lv, -vz / lv
+        reported = pen or dcore > r_a + r_b  # else the normal is the conventional one
+        if n >= 2 and reported and dcore <= _TOUCH_REL * (ra[SIZE] + rb[SIZE]):
+            # Cores all but touching (a capsule resting on a box, two discs 1e-13 m apart):
+            # v, interpolated between simplex vertices of size ~1, has a round-off of ~1e-16
+            # m, so its direction is ~1e-16 / |v| rad off, and it is the reported normal. EPA
+            # on the cores gives it from the geometry (a face's normal; for a flat difference,
+            # its plane's). Distance or depth stay |v| - r or r - |v|. (A one-vertex simplex,
+            # e.g. two point cores, has v as the plain difference of two support points.)
+            epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, epares)
+            eit = int(epares[11])
+            out[O_EPA_IT] = eit
+            out[O_ITER] = git + eit
+            if int(epares[10]) == ST_CONVERGED:
+                ex, ey, ez = epares[1], epares[2], epares[3]
+                sign = 1.0 if ex * nx + ey * ny + ez * nz >= 0.0 else -1.0  # v's side
+                nx, ny, nz = sign * ex, sign * ey, sign * ez
         _finish_round(
             pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen,
             rb[T] - ra[T], rb[T + 1] - ra[T + 1], rb[T + 2] - ra[T + 2], out,

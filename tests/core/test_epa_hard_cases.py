@@ -174,6 +174,36 @@ def test_zero_length_capsule_penetrating() -> None:
     assert_penetration(r, 0.2, abs_tol=1e-12)
 
 
+@pytest.mark.parametrize("gap", [0.0, 1e-13, 5e-13, 2e-12, 1e-10, 1e-9, 1e-8, 3e-8])
+@pytest.mark.parametrize("fn", [distance, _distance_general])
+def test_capsule_resting_on_a_box_gets_the_face_normal(fn, gap: float) -> None:
+    """The capsule's core segment lies ``gap`` above the box's top face, its radius sinks in:
+    the normal is the face's. From the direction of the core distance vector instead, it was
+    5e-4 rad off at a gap of 1e-13 m (the vector's round-off, ~5e-17 m, over its length)."""
+    box = body(Box([1.0, 1.0, 1.0]), [0.0, 0.0, 0.0])
+    lying = quat_about([0, 1, 0], math.pi / 2)  # axis along x
+    cap = body(Capsule(0.5, 1.0), [0.3, 0.2, 1.0 + gap], lying)
+    r = fn(box, cap)
+    assert_penetration(r, 0.5 - gap, abs_tol=1e-12)
+    np.testing.assert_allclose(r.normal, [0.0, 0.0, 1.0], atol=1e-12)
+    assert r.witness_a[2] == pytest.approx(1.0, abs=1e-12)  # on the face
+    assert r.witness_b[2] == pytest.approx(0.5 + gap, abs=1e-12)  # the capsule's lowest point
+
+
+def test_sphere_like_capsule_centred_in_a_circle() -> None:
+    """A capsule 2e-12 m long (a unit sphere) centred in a tilted disc of radius 1.5: the
+    cores' difference is a sheet 1e-12 m thin, the depth is the radius along the disc's
+    normal (found by the random hypothesis profile: the normal was 5e-4 rad off)."""
+    disc_normal = np.array([-2.0, 2.0, -1.0]) / 3.0
+    tilt = np.array([-0.5773502691896258, 0.5773502691896258, 0.5773502691896258, 0.0])
+    a = body(Capsule(1.0, 1e-12), [0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0])
+    b = body(Circle(1.5), [0.0, 0.0, 0.0], tilt)
+    r = distance(a, b)
+    assert_penetration(r, 1.0, abs_tol=1e-12)
+    assert abs(r.normal @ disc_normal) == pytest.approx(1.0, abs=1e-12)
+    assert -r.normal @ r.witness_b == pytest.approx(-r.normal @ b.support(-r.normal), abs=1e-9)
+
+
 def test_degenerate_hulls_penetrating() -> None:
     """Duplicated, collinear, coplanar and single-point hulls inside a box."""
     seg = np.array([[0, 0, -0.2], [0, 0, 0.2], [0, 0, 0.2], [0, 0, 0.0]])

@@ -17,6 +17,7 @@ from core.geometry import (
     Body,
     Box,
     Capsule,
+    Circle,
     Cone,
     ConvexHull,
     Cylinder,
@@ -70,17 +71,31 @@ def test_touching_unit_cubes(offset, name) -> None:
         assert r.penetration_depth <= 1e-12
 
 
-@pytest.mark.parametrize("gap", [1e-9, 1e-6])
+@pytest.mark.parametrize("gap", [1e-13, 1e-9, 1e-6])
 def test_face_gap(gap: float) -> None:
-    """A face gap of 1e-9 or 1e-6 is measured, not rounded to contact (coal's default 1e-6
-    tolerance reads both as 0)."""
+    """A face gap of 1e-13, 1e-9 or 1e-6 is measured, not rounded to contact (coal's default
+    1e-6 tolerance reads all as 0)."""
     r = distance(body(UNIT, (0, 0, 0)), body(UNIT, (1.0 + gap, 0.1, 0.2)))
     assert_sane(r)
     assert not r.colliding
     assert r.distance == pytest.approx(gap, abs=1e-15)
-    # the direction of a 1e-9 gap between metre-sized faces is only known to ~1e-16/1e-9
-    np.testing.assert_allclose(r.normal, [1, 0, 0], atol=1e-6)
+    # the direction of the gap vector is only known to ~1e-16 / gap: below 1e-8 m the normal
+    # comes from the faces (EPA), above it the vector is good to 1e-10 rad
+    np.testing.assert_allclose(r.normal, [1, 0, 0], atol=1e-12 if gap < 1e-8 else 1e-9)
     assert r.witness_a[0] == pytest.approx(0.5, abs=1e-15)
+
+
+def test_coaxial_discs_a_hair_apart() -> None:
+    """Two parallel discs 5e-13 m apart on one axis (found by the random hypothesis profile:
+    the normal was 0.9 rad off, from the gap vector's round-off alone)."""
+    tilt = quat_about([1, 2, 3], 0.9)
+    axis = Body(Circle(1.0), np.zeros(3), tilt).world_from_local()[0][:, 2]
+    a = body(Circle(0.9), (0.3, 2.9, 2.1), tilt)
+    b = body(Circle(0.4), np.array([0.3, 2.9, 2.1]) + 5e-13 * axis, tilt)
+    r = distance(a, b)
+    assert_sane(r)
+    assert r.distance == pytest.approx(5e-13, abs=1e-15)
+    assert abs(r.normal @ axis) == pytest.approx(1.0, abs=1e-12)
 
 
 @pytest.mark.parametrize("gap", [1e-9, 1e-6])

@@ -59,6 +59,9 @@ def main(argv: list[str]) -> int:
             print(f"no bench/bench_<name>.py for {argv}", file=sys.stderr)
             return 2
     sections = previous_sections() if argv else {}
+    if argv and OUT.exists() and not sections:
+        print(f"{OUT.name} has no section markers: run `make bench` once", file=sys.stderr)
+        return 2
     failed = []
     for script in scripts:
         print(f"running {script.name} ...", file=sys.stderr, flush=True)
@@ -71,7 +74,7 @@ def main(argv: list[str]) -> int:
         if proc.returncode != 0:
             failed.append(script.name)
             tail = "\n".join(proc.stderr.strip().splitlines()[-20:])
-            body = f"## {script.name}: FAILED (exit {proc.returncode})\n\n```\n{tail}\n```\n"
+            body = f"## {script.name}: FAILED (exit {proc.returncode}), {now}\n\n```\n{tail}\n```\n"
         else:
             body = proc.stdout.strip() + f"\n\n_{script.name} ran in {took:.1f} s, {now}._\n"
         sections[script.name] = body

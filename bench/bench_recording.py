@@ -119,9 +119,10 @@ def wait_drained(base: str, timeout: float = 120.0) -> float:
 class RawClient:
     """Keep-alive HTTP/1.1 ``POST /plan`` over asyncio streams: one pre-encoded request,
     responses read by ``Content-Length`` (the service always sends it). A pool of connections,
-    opened as needed and reused."""
+    opened as needed and reused, at most ``connections`` (as httpx's pool): should the server
+    stall, requests queue here instead of opening a connection each."""
 
-    def __init__(self, base: str) -> None:
+    def __init__(self, base: str, connections: int = 64) -> None:
         hostport = base.split("//", 1)[1]
         self.host, port = hostport.rsplit(":", 1)
         self.port = int(port)
@@ -131,8 +132,13 @@ class RawClient:
         ).encode() + PAYLOAD
         self.idle: list[tuple[asyncio.StreamReader, asyncio.StreamWriter]] = []
         self.opened: list[asyncio.StreamWriter] = []
+        self.slots = asyncio.Semaphore(connections)
 
     async def post(self) -> tuple[int, bytes]:
+        async with self.slots:
+            return await self._post()
+
+    async def _post(self) -> tuple[int, bytes]:
         reused = bool(self.idle)
         if reused:
             reader, writer = self.idle.pop()
@@ -146,7 +152,7 @@ class RawClient:
             if not reused:
                 raise
             writer.close()  # the server closed it while idle (keep-alive timeout): anew
-            return await self.post()
+            return await self._post()
         status = int(head[9:12])
         at = head.lower().index(b"content-length:") + 15
         body = await reader.readexactly(int(head[at : head.index(b"\r\n", at)]))

@@ -42,13 +42,18 @@ MARK = "<!-- {} -->"  # opens each script's section in the file
 
 
 def previous_sections() -> dict[str, str]:
-    """The sections of the existing file, by script name (those a partial run keeps)."""
+    """The sections of the existing file, by script name (those a partial run keeps), but
+    not those of scripts that no longer exist."""
     try:
         text = OUT.read_text()
     except FileNotFoundError:
         return {}
     parts = re.split(r"^<!-- (bench_\w+\.py) -->\n", text, flags=re.MULTILINE)
-    return {name: body.rstrip() + "\n" for name, body in zip(parts[1::2], parts[2::2], strict=True)}
+    return {
+        name: body.rstrip() + "\n"
+        for name, body in zip(parts[1::2], parts[2::2], strict=True)
+        if (ROOT / "bench" / name).exists()  # a deleted script's section goes with it
+    }
 
 
 def main(argv: list[str]) -> int:

@@ -697,6 +697,7 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
     status = ST_MAX_ITER
     inside = 0
     it = 0
+    level = False  # the last step left |v|^2 unchanged
     while it < maxit:
         if vv <= floor2:
             inside = 1
@@ -766,7 +767,14 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
             lam[0], lam[1], lam[2], lam[3] = l0, l1, l2, l3
             vv = 0.0
             break
-        if not nvv < vv:
+        if vv <= nvv <= vv * (1.0 + 4.0 * _EPS) and not level:
+            # |v|^2 unchanged to a few ulps: a decrease below them (v turns by ~1e-8 rad or less),
+            # while the gap measured with the old, tilted v can still be well above the
+            # tolerance (a 2e-8 m capsule level over a disk's centre: 1.5e-8 m). The new
+            # simplex is no worse; go on from it once more, so that the gap is measured with
+            # the better direction. Two such steps in a row are a stall, as below.
+            level = True
+        elif not nvv < vv:
             # No decrease: round-off has the last word; keep the previous (better) simplex.
             # |v| is still an upper bound of the distance; the lower bound v·w/|v| is only as
             # good as the direction of v, whose round-off is ~floor/|v| (radians), times the
@@ -776,6 +784,8 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
             noise = (ra[SIZE] + rb[SIZE]) * floor / max(lv, floor) + floor
             status = ST_CONVERGED if gap <= (tol + noise) * lv else ST_DEGENERATE
             break
+        else:
+            level = False
         # compact the simplex to the support set
         ls = (l0, l1, l2, l3)
         m = 0
@@ -1180,14 +1190,18 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
     # the translated triangle (robust when the projection falls on an edge)
     px, py, pz = d * nx, d * ny, d * nz
     # Coplanar faces tie for the nearest plane (a box face is two triangles) and the projection
-    # of the origin may lie in the neighbour: take the near-tied face that contains it.
+    # of the origin may lie in the neighbour: take the near-tied face that contains it. Near
+    # means within the tolerance the depth is known to: the offsets of coplanar faces differ by
+    # their round-off, 1e-12 m for slivers of a cylinder's cap, and the face that won by that
+    # (a polygon through a cylinder's centre) held the projection 5 cm outside it.
+    tie = max(eps, tol)
     bestd2 = np.inf
     l0 = l1 = l2 = 0.0
     i0 = i1 = i2 = 0
     for g in range(nf):
         if not alive[g] or (
             g != f
-            and (fn[g, 3] - d > eps or fn[g, 0] * nx + fn[g, 1] * ny + fn[g, 2] * nz < 1.0 - 1e-9)
+            and (fn[g, 3] - d > tie or fn[g, 0] * nx + fn[g, 1] * ny + fn[g, 2] * nz < 1.0 - 1e-9)
         ):
             continue
         j0, j1, j2 = fv[g, 0], fv[g, 1], fv[g, 2]
@@ -1219,11 +1233,23 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
 # ---- closed forms ------------------------------------------------------------------------------
 
 
+@njit(inline="always", **_JIT)
+def _length3(x, y, z):
+    """``|(x, y, z)|`` without underflow: below ~1e-154 the squares are subnormal or 0, and a
+    direction divided by their root is not a unit vector (two spheres 1e-160 m apart gave a
+    normal of length 1.0000056). Scaled by the largest component there."""
+    s = max(abs(x), abs(y), abs(z))
+    if s == 0.0 or s > 1e-150:
+        return math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / s, y / s, z / s
+    return s * math.sqrt(x * x + y * y + z * z)
+
+
 @njit(**_JIT)
 def _sphere_sphere(ra, rb, pen, out):
     cax, cay, caz = ra[T], ra[T + 1], ra[T + 2]
     dx, dy, dz = rb[T] - cax, rb[T + 1] - cay, rb[T + 2] - caz
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    dist = _length3(dx, dy, dz)
     r_a = ra[RAD]
     r_b = rb[RAD]
     out[O_ITER] = 0
@@ -1332,7 +1358,7 @@ def _sphere_box(rs, rbox, pen, flip, out):
         ex = rbox[M] * dx + rbox[M + 1] * dy + rbox[M + 2] * dz
         ey = rbox[M + 3] * dx + rbox[M + 4] * dy + rbox[M + 5] * dz
         ez = rbox[M + 6] * dx + rbox[M + 7] * dy + rbox[M + 8] * dz
-        dc = math.sqrt(ex * ex + ey * ey + ez * ez)
+        dc = _length3(ex, ey, ez)
         if dc > 0.0:
             nx, ny, nz = ex / dc, ey / dc, ez / dc
             if flip:  # a = box, b = sphere: n from a to b is box -> sphere

@@ -101,6 +101,15 @@ def test_near_concentric_spheres(fn, offset: float) -> None:
     np.testing.assert_allclose(r.normal, [0, 1, 0], atol=1e-12)
 
 
+@pytest.mark.parametrize("offset", [1e-150, 1.2270443268523562e-158, 1e-160, 1e-300, 5e-324])
+def test_spheres_offset_below_the_square_root_of_the_smallest_double(offset: float) -> None:
+    """Centres 1e-150 m down to the smallest subnormal apart (found by the random hypothesis
+    profile): the squared offset underflows, and the normal came out 1.0000056 long."""
+    r = distance(body(Sphere(1.0), (0, 0, 0)), body(Sphere(1.0), (0, 0, offset)))
+    assert_penetration(r, 2.0, abs_tol=1e-15)
+    np.testing.assert_array_equal(r.normal, [0.0, 0.0, 1.0])
+
+
 def test_concentric_capsule_and_sphere() -> None:
     r = distance(body(Capsule(0.2, 0.5), (0, 0, 0)), body(Sphere(0.3), (0, 0, 0.1)))
     assert_penetration(r, 0.5, abs_tol=1e-12)  # the cores (segment and point) touch
@@ -188,6 +197,23 @@ def test_capsule_resting_on_a_box_gets_the_face_normal(fn, gap: float) -> None:
     np.testing.assert_allclose(r.normal, [0.0, 0.0, 1.0], atol=1e-12)
     assert r.witness_a[2] == pytest.approx(1.0, abs=1e-12)  # on the face
     assert r.witness_b[2] == pytest.approx(0.5 + gap, abs=1e-12)  # the capsule's lowest point
+
+
+@pytest.mark.parametrize("fn", [distance, _distance_general])
+def test_polygon_edge_through_a_cylinder_centre(fn) -> None:
+    """A triangle in a cylinder's mid-plane with an edge through its centre (found by the random
+    hypothesis profile): depth 0.05 three ways (out of the plane both ways, or off the edge).
+    The cap's coplanar faces differ in offset by round-off; the one that won by 1e-12 m did
+    not hold the origin's projection, and the witnesses were 5 cm off ``depth * normal``."""
+    pose = (0.9180393437916051, -6.063518096995063e-103, -0.3964892977757143, 0.0)
+    centre = (-0.44356456400643496, -4.018602901957839e-120, 0.0)  # as found: it is that brittle
+    triangle = Polygon(  # the edge x = 0 (to a subnormal) runs through the centre
+        [[-0.4512337981960427, 0.0], [1e-150, 0.5300435377811525], [5e-324, -0.7457927262402348]]
+    )
+    a = body(triangle, centre, pose)
+    b = body(Cylinder(0.05, 0.05), centre, pose)
+    for r in (fn(a, b), fn(b, a)):
+        assert_penetration(r, 0.05, abs_tol=1e-9)
 
 
 def test_sphere_like_capsule_centred_in_a_circle() -> None:

@@ -209,6 +209,47 @@ def test_zero_length_capsule_is_a_sphere() -> None:
         assert rc.penetration_depth == pytest.approx(rs.penetration_depth, abs=1e-9)
 
 
+@pytest.mark.parametrize("half_length", [1e-12, 1e-9, 2e-8, 1e-6])
+@pytest.mark.parametrize("height", [0.7, 1.0, 2.0, 3.7])
+def test_short_capsule_level_over_a_disc_centre(half_length: float, height: float) -> None:
+    """A capsule of length 2e-12 to 2e-6 m lying level over the centre of a disc (found by
+    the random hypothesis profile): after one step |v| shrinks by less than its ulp, while the
+    gap measured with the old direction (tilted by ~half_length / height) is ~1.5 x that tilt;
+    it was reported "degenerate" although the distance was exact."""
+    level = quat_about([0, 1, 0], math.pi / 2)
+    disc = body(Circle(1.5), (0, 0, 0))
+    for radius in (0.1, 0.5):
+        capsule = body(Capsule(radius, half_length), (0, 0, height), level)
+        for a, b in ((capsule, disc), (disc, capsule)):
+            r = distance(a, b)
+            assert_sane(r)
+            assert r.distance == pytest.approx(height - radius, abs=1e-12)
+            assert abs(r.normal[2]) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_cone_apex_under_a_slightly_tilted_disc() -> None:
+    """A cone's apex 0.38 m under a disc tilted by 3e-7 rad (found by the random hypothesis
+    profile): the disc's support jumps from rim to rim as the direction crosses its normal, and
+    after the last real step |v| stalls within an ulp; reported "degenerate" before."""
+    cone = body(
+        Cone(1.3579475122509468, 0.3098644773875899),
+        (-1.3847189812067473, 0.0, -0.2866420719603153),
+        (0.0, 0.0, -0.45309890358941335, 0.8914602534976371),
+    )
+    disc = body(
+        Circle(1.25902243134293),
+        (-0.9374078907180714, 0.0, 0.40505898289596276),
+        (0.0, -1.5264958797470891e-07, 0.0, 0.9999999999999883),
+    )
+    apex = cone.position + cone.world_from_local()[0] @ [0.0, 0.0, cone.shape.half_length]
+    up = disc.world_from_local()[0][:, 2]
+    for a, b in ((cone, disc), (disc, cone)):
+        r = distance(a, b)
+        assert_sane(r)
+        assert r.distance == pytest.approx((disc.position - apex) @ up, abs=1e-12)
+        assert abs(r.normal @ up) == pytest.approx(1.0, abs=1e-12)
+
+
 def test_disc_like_cylinder() -> None:
     """A cylinder of height 1e-4 (half length 5e-5) above a box, and tilted next to a sphere."""
     disc = body(Cylinder(0.5, 5e-5), (0.2, 0.1, 0.5 + 5e-5 + 1e-7))

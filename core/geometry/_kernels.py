@@ -661,7 +661,8 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
 
     Terminates when the duality gap ``|v| - v·w/|v|`` (upper bound ``|v|`` minus the lower bound
     from the support point ``w``) is ``<= tol`` [m], when the origin is enclosed (``|v|`` below
-    the round-off floor), when the support point repeats, or when ``|v|`` stops decreasing.
+    the round-off floor), when the support point repeats, or when ``|v|`` stops decreasing (a
+    step that leaves ``|v|²`` unchanged to a few ulps is taken once; two in a row are a stall).
 
     Writes ``res[0] = |v|``, ``res[1] = status``, ``res[2] = iterations``, ``res[3] = 1`` when
     the cores intersect (touching included), ``res[4]`` = round-off floor [m]; returns the simplex
@@ -771,11 +772,12 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
             # |v|^2 unchanged to a few ulps: a decrease below them (v turns by ~1e-8 rad or less),
             # while the gap measured with the old, tilted v can still be well above the
             # tolerance (a 2e-8 m capsule level over a disk's centre: 1.5e-8 m). The new
-            # simplex is no worse; go on from it once more, so that the gap is measured with
-            # the better direction. Two such steps in a row are a stall, as below.
+            # simplex is no worse to a few ulps; go on from it once, so that the gap is
+            # measured with the better direction. Two such steps in a row are a stall, as below.
             level = True
         elif not nvv < vv:
-            # No decrease: round-off has the last word; keep the previous (better) simplex.
+            # No decrease: round-off has the last word; keep the previous simplex (better, or
+            # as good to a few ulps after a level step).
             # |v| is still an upper bound of the distance; the lower bound v·w/|v| is only as
             # good as the direction of v, whose round-off is ~floor/|v| (radians), times the
             # extent of the Minkowski difference. Within that, the result is as exact as double
@@ -1234,31 +1236,35 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
 
 
 @njit(inline="always", **_JIT)
-def _length3(x, y, z):
-    """``|(x, y, z)|`` without underflow: below ~1e-154 the squares are subnormal or 0, and a
-    direction divided by their root is not a unit vector (two spheres 1e-160 m apart gave a
-    normal of length 1.0000056). Scaled by the largest component there."""
+def _length_unit3(x, y, z):
+    """``|(x, y, z)|`` and the unit vector along it (0 and (0, 0, 0) for the zero vector),
+    without underflow: below ~1e-150 the squares are subnormal or 0, and a direction divided by
+    their root is not a unit vector (two spheres 1e-160 m apart gave a normal 1.0000056 long).
+    There the direction comes from the vector scaled by its largest component (the length, if
+    subnormal, is as coarse as subnormals are; the direction is not)."""
     s = max(abs(x), abs(y), abs(z))
-    if s == 0.0 or s > 1e-150:
-        return math.sqrt(x * x + y * y + z * z)
+    if s == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if s > 1e-150:
+        d = math.sqrt(x * x + y * y + z * z)
+        return d, x / d, y / d, z / d
     x, y, z = x / s, y / s, z / s
-    return s * math.sqrt(x * x + y * y + z * z)
+    k = math.sqrt(x * x + y * y + z * z)
+    return s * k, x / k, y / k, z / k
 
 
 @njit(**_JIT)
 def _sphere_sphere(ra, rb, pen, out):
     cax, cay, caz = ra[T], ra[T + 1], ra[T + 2]
     dx, dy, dz = rb[T] - cax, rb[T + 1] - cay, rb[T + 2] - caz
-    dist = _length3(dx, dy, dz)
+    dist, nx, ny, nz = _length_unit3(dx, dy, dz)
     r_a = ra[RAD]
     r_b = rb[RAD]
     out[O_ITER] = 0
     out[O_GJK_IT] = 0
     out[O_EPA_IT] = 0
     out[O_STATUS] = ST_CONVERGED
-    if dist > 0.0:
-        nx, ny, nz = dx / dist, dy / dist, dz / dist
-    else:
+    if not dist > 0.0:
         nx, ny, nz = 0.0, 0.0, 1.0
     _finish_round(
         cax, cay, caz, rb[T], rb[T + 1], rb[T + 2], dist, nx, ny, nz, r_a, r_b, pen, dx, dy, dz, out
@@ -1312,11 +1318,11 @@ def _finish_round(
 def _conventional_normal(sx, sy, sz, out):
     """Normal reported when overlapping with ``penetration=False``: ``s`` = b's position minus
     a's, normalised (+z when they coincide)."""
-    s = math.sqrt(sx * sx + sy * sy + sz * sz)
+    s, nx, ny, nz = _length_unit3(sx, sy, sz)
     if s > 0.0:
-        out[O_N] = sx / s
-        out[O_N + 1] = sy / s
-        out[O_N + 2] = sz / s
+        out[O_N] = nx
+        out[O_N + 1] = ny
+        out[O_N + 2] = nz
     else:
         out[O_N] = 0.0
         out[O_N + 1] = 0.0
@@ -1358,9 +1364,8 @@ def _sphere_box(rs, rbox, pen, flip, out):
         ex = rbox[M] * dx + rbox[M + 1] * dy + rbox[M + 2] * dz
         ey = rbox[M + 3] * dx + rbox[M + 4] * dy + rbox[M + 5] * dz
         ez = rbox[M + 6] * dx + rbox[M + 7] * dy + rbox[M + 8] * dz
-        dc = _length3(ex, ey, ez)
+        dc, nx, ny, nz = _length_unit3(ex, ey, ez)
         if dc > 0.0:
-            nx, ny, nz = ex / dc, ey / dc, ez / dc
             if flip:  # a = box, b = sphere: n from a to b is box -> sphere
                 _finish_round(
                     wqx, wqy, wqz, rs[T], rs[T + 1], rs[T + 2], dc, nx, ny, nz, r_box, r_s,

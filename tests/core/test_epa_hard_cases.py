@@ -101,13 +101,34 @@ def test_near_concentric_spheres(fn, offset: float) -> None:
     np.testing.assert_allclose(r.normal, [0, 1, 0], atol=1e-12)
 
 
-@pytest.mark.parametrize("offset", [1e-150, 1.2270443268523562e-158, 1e-160, 1e-300, 5e-324])
-def test_spheres_offset_below_the_square_root_of_the_smallest_double(offset: float) -> None:
+@pytest.mark.parametrize(
+    "offset",
+    [
+        (0, 0, 1e-150),
+        (0, 0, 1.2270443268523562e-158),
+        (0, 0, 1e-160),
+        (0, 0, 5e-324),
+        (3e-161, -4e-161, 0),
+        (5e-324, 5e-324, 0),
+        (1e-323, 5e-324, 0),
+        (3e-323, 3e-323, 3e-323),
+    ],
+)
+@pytest.mark.parametrize("penetration", [True, False])
+def test_spheres_offset_below_the_square_root_of_the_smallest_double(offset, penetration) -> None:
     """Centres 1e-150 m down to the smallest subnormal apart (found by the random hypothesis
-    profile): the squared offset underflows, and the normal came out 1.0000056 long."""
-    r = distance(body(Sphere(1.0), (0, 0, 0)), body(Sphere(1.0), (0, 0, offset)))
-    assert_penetration(r, 2.0, abs_tol=1e-15)
-    np.testing.assert_array_equal(r.normal, [0.0, 0.0, 1.0])
+    profile): the squared offset underflows, and the normal came out 1.0000056 long; with
+    subnormal offsets off the axes (review) 1.414 long."""
+    offset = np.array(offset, float)
+    a, b = body(Sphere(1.0), (0, 0, 0)), body(Sphere(1.0), offset)
+    r = distance(a, b, penetration=penetration)
+    if penetration:
+        assert_penetration(r, 2.0, abs_tol=1e-15)
+    else:
+        assert r.colliding and r.penetration_depth == 0.0
+    assert np.linalg.norm(r.normal) == pytest.approx(1.0, abs=1e-15)
+    scaled = offset / np.abs(offset).max()  # the offset's direction, exactly representable
+    np.testing.assert_allclose(r.normal, scaled / np.linalg.norm(scaled), atol=1e-15)
 
 
 def test_concentric_capsule_and_sphere() -> None:

@@ -12,7 +12,8 @@ What each recording holds (entity paths need no request id: one recording per re
 - ``/request``, ``/response``: the JSON bodies as Markdown text documents; ``/summary``: the result
   in a table. ``/error`` only when the endpoint's visuals raised (the recording is still saved).
 - ``/cycle-time``: ``/rack/*`` the rack face (L × H in the x-z plane), the I/O point, the FEM 9.851
-  points and dual-cycle path (``/rack/fem``), the job paths; ``/rack/crane`` (with its mast) and
+  points and dual-cycle path (``/rack/fem``), the job paths and their labelled first locations
+  (``/rack/jobs``); ``/rack/crane`` (with its mast) and
   ``/crane/position`` (x and z) animated on the ``t`` timeline through the jobs (or the FEM
   no jobs); ``/crane/events`` when each leg and handling starts; ``/jobs/cycle_time`` a bar chart.
 - ``/plan``: ``/plan/{position,velocity,acceleration}``, one series per axis on ``t`` (one
@@ -460,12 +461,19 @@ def log_cycle_time(rec: rr.RecordingStream, request: dict[str, Any], response: d
 
     cycles = [(f"job {j['index']} ({j['kind']})", [tuple(p) for p in j["path"]]) for j in jobs_out]
     if cycles:
+        colors = [_axis_color(i) for i in range(len(cycles))]
+        # Each job's label sits on its first location (a strip's label would sit at the mean of
+        # its vertices: every path starts and ends at the I/O point, so all of them would pile
+        # up there, over the I/O and crane labels).
         rec.log(
             "rack/jobs",
             rr.LineStrips3D(
-                [[xyz(p) for p in pts] for _, pts in cycles],
-                colors=[_axis_color(i) for i in range(len(cycles))],
-                radii=[size * 0.003],
+                [[xyz(p) for p in pts] for _, pts in cycles], colors=colors, radii=[size * 0.003]
+            ),
+            rr.Points3D(
+                [xyz(pts[1] if len(pts) > 1 else pts[0]) for _, pts in cycles],
+                colors=colors,
+                radii=[size * 0.005],
                 labels=[
                     f"{name}: {_g(j['cycle_time'], 4)} s"
                     for (name, _), j in zip(cycles, jobs_out, strict=True)

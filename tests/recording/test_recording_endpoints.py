@@ -85,6 +85,9 @@ def test_cycle_time_recording(client, accelerations):
     assert len(strips) == len(out["jobs"])
     for strip, job in zip(strips, out["jobs"], strict=True):
         assert close32(strip, [[x, 0.0, z] for x, z in job["path"]])
+    # each job's label on its first location, not on the I/O point where every path starts
+    marks = rec.value("/rack/jobs", "Points3D:positions")
+    assert close32(marks, [[job["path"][1][0], 0.0, job["path"][1][1]] for job in out["jobs"]])
     bars = rec.value("/jobs/cycle_time", "BarChart:values")[0]  # a tensor: shape + buffer
     assert bars["shape"] == [len(out["jobs"])]
     assert bars["buffer"] == [j["cycle_time"] for j in out["jobs"]]

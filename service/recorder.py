@@ -934,7 +934,7 @@ class Recorder:
                     moved, _, _ = self._append_locked(line, cap=False, entry=False)
                 except OSError:
                     continue  # then a restart recomputes that request: a recording not promised
-                moved.cancels.append((line, withdrawn))
+                self._note_cancel(moved, line, *withdrawn)
                 self._release(moved)
             if seg.fd is not None:
                 os.close(seg.fd)

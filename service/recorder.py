@@ -1599,7 +1599,7 @@ class _Writer:
             self.conn.send(event)
 
     def run(self) -> None:
-        from service import recording  # Rerun is imported by the writer only
+        from service.recording import render as recording  # Rerun is imported by the writer only
 
         self.recording = recording
         if threading.current_thread() is threading.main_thread():  # a process of its own
@@ -1829,7 +1829,7 @@ class LiveLink:
         self.started = time.monotonic()
         try:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", "service.recording", "--live", self.url],
+                [sys.executable, "-m", "service.recording.live", self.url],
                 stdin=subprocess.PIPE,
                 env=_child_env(),
             )

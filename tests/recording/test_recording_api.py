@@ -8,7 +8,7 @@ from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from service import recording
+from service.recording import render as recording
 from service.settings import Settings
 from tests.recording import rrd
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from service import recorder as recorder_mod
-from service import recording
 from service.recorder import INDEX_FILE, SPOOL_DIR, Recorder, day_of
+from service.recording import render as recording
 from service.settings import Settings
 from tests.recording import rrd
 

@@ -81,7 +81,6 @@ def _live_main(url: str) -> None:
         viewer.close()
 
 
-
 if __name__ == "__main__":
     import signal
 

@@ -1,7 +1,8 @@
 """The ASGI application factory: ``service.app:create_app`` (uvicorn ``--factory``).
 
-Wires settings, the recorder (the one writer that owns Rerun), the error table, the routers,
-health/readiness/metrics, and documentation served without internet access.
+Wires settings, the recorder (the record of every request on its store, and the render
+workers), the error table, the routers, health/readiness/metrics, and documentation served
+without internet access.
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from service.deps import RECORDED_PATHS
 from service.errors import error_body, install_error_handlers
-from service.recorder import Recorder, Ticket
-from service.routes import cycle_time, distance, plan, recordings, simulate, warehouse
+from service.metrics import Metrics
+from service.recording.recorder import Recorder
+from service.routes import recorded, recordings, warehouse
 from service.settings import Settings
 from service.warehouse import describe, load_warehouse
 
@@ -58,7 +59,6 @@ class RequestContext:
         rid = uuid.uuid4().hex
         scope.setdefault("state", {})["request_id"] = rid
         status_holder = [500]
-        ticket: Ticket | None = None
 
         async def send_with_id(message: Message) -> None:
             if message["type"] == "http.response.start":
@@ -92,15 +92,8 @@ class RequestContext:
                     )
                     return
                 receive = _replay(body, receive)
-                endpoint = RECORDED_PATHS.get(scope["path"])
-                if endpoint is not None and scope["method"] == "POST":
-                    # its intent is fsynced while FastAPI validates and the route computes
-                    ticket = self.state.recorder.open(endpoint, rid, body)
-                    scope["state"]["recording"] = ticket
             await self.app(scope, receive, send_with_id)
         finally:
-            if ticket is not None:
-                ticket.done()  # kept: to the writers; not finished by the route: withdrawn
             metrics = getattr(self.state, "metrics", None)
             if metrics is not None:
                 route = scope.get("route")
@@ -222,20 +215,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.warmup = Warmup(settings.warmup)
     app.state.warehouse = load_warehouse(settings.warehouse_file)
     app.state.warehouse_description = describe(app.state.warehouse)
-    try:
-        from service.metrics import Metrics
-    except ImportError:  # pragma: no cover - metrics module lands with the recorder
-        app.state.metrics = None
-        app.state.recorder = Recorder(settings)
-    else:
-        app.state.metrics = Metrics()
-        app.state.recorder = Recorder(settings, metrics=app.state.metrics)
+    app.state.metrics = Metrics()
+    app.state.recorder = Recorder(settings, metrics=app.state.metrics)
 
     install_error_handlers(app)
     app.add_middleware(RequestContext, settings=settings, state=app.state)
     app.mount("/static/docs", StaticFiles(directory=_DOCS_ASSETS), name="docs-assets")
 
-    for module in (cycle_time, plan, distance, simulate, warehouse, recordings):
+    for module in (recorded, warehouse, recordings):
         app.include_router(module.router)
 
     @app.get("/docs", include_in_schema=False)

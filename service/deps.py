@@ -1,4 +1,4 @@
-"""Dependencies shared by the routes, and the one way a route finishes a recorded request."""
+"""Dependencies shared by the routes, and the one way a route answers a recorded request."""
 
 from __future__ import annotations
 
@@ -8,24 +8,11 @@ from typing import Annotated, Any
 import orjson
 from fastapi import Depends, Request, Response
 from pydantic import BaseModel
+from starlette.concurrency import run_in_threadpool
 
-from schemas.cycle_time import CycleTimeRequest
-from schemas.distance import DistanceRequest
-from schemas.plan import PlanRequest
-from schemas.simulate import SimulateRequest
-from service.recorder import Recorder
+from service.recording.recorder import Recorder
 
 _RECORDING_FIELDS = {"recording_id", "recording"}
-#: The recorded endpoints and their request bodies: the request-context middleware opens their
-#: recordings (``Recorder.open``) as soon as the body is in, their routes finish them here,
-#: and ``service.replay`` validates a spooled body with the same model.
-RECORDED: dict[str, type[BaseModel]] = {
-    "cycle-time": CycleTimeRequest,
-    "distance": DistanceRequest,
-    "plan": PlanRequest,
-    "simulate": SimulateRequest,
-}
-RECORDED_PATHS = {f"/{name}": name for name in RECORDED}
 
 
 async def get_recorder(request: Request) -> Recorder:
@@ -57,35 +44,34 @@ def encode_result(result: BaseModel | Mapping[str, Any]) -> bytes:
     )
 
 
-def record_and_respond(
+def _encode(body: BaseModel, result: BaseModel | Mapping[str, Any]) -> tuple[bytes, bytes]:
+    return body.__pydantic_serializer__.to_json(body), encode_result(result)
+
+
+async def record_and_respond(
     request: Request,
     recorder: Recorder,
     endpoint: str,
     body: BaseModel,
     result: BaseModel | Mapping[str, Any],
+    *,
+    offload: bool = False,
 ) -> Response:
-    """Hand the request and its result to the recorder and answer with the same bytes.
+    """Commit the request's row and answer with the same bytes.
 
-    The result is encoded once: those bytes go to the recorder's spool and, with the recording
-    fields put in front, to the client. When the recording is kept, the response carries
-    ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
+    The request (as validated) and the result are encoded once (in the thread pool when
+    ``offload``: large bodies); those bytes become the row (``Recorder.record``) and, with the
+    recording fields put in front, the response. When the row is committed, the response
+    carries ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
     ``recording_id`` is null and ``recording`` says why (SPEC §9). The route's
     ``response_model`` still documents the body in OpenAPI; the fuzzer checks the two agree.
-
-    The recording was opened by the middleware when the body arrived (its intent line is
-    fsynced meanwhile); without that ticket (a path not in ``RECORDED_PATHS``) the entry is
-    spooled in one go, ``Recorder.submit``.
     """
     rid = request_id(request)
-    payload = encode_result(result)
-    spooled = body.__pydantic_serializer__.to_json(body)
-    ticket = request.scope["state"].get("recording")
-    if ticket is not None and ticket.endpoint == endpoint:
-        state = ticket.finish(spooled, payload)
-    elif getattr(recorder, "enabled", True):
-        state = recorder.submit(endpoint, rid, spooled, payload)
+    if offload:
+        request_json, payload = await run_in_threadpool(_encode, body, result)
     else:
-        state = "disabled"
+        request_json, payload = _encode(body, result)
+    state = await recorder.record(endpoint, rid, request_json, payload)
     kept = state == "kept"
     head = b'{"recording_id":%s,"recording":"%s"' % (
         b'"%s"' % rid.encode() if kept else b"null",

@@ -26,8 +26,39 @@ class Settings(BaseSettings):
     warehouse_file: Path | None = Field(
         None, description="JSON warehouse model replacing the built-in demo warehouse."
     )
-    spool_max_bytes: int = Field(
-        512 * 1024 * 1024, gt=0, description="Cap of the recording spool; past it: 'dropped'."
+    database_url: str | None = Field(
+        None,
+        description="postgresql://... puts the record of every request, and the rendered files, "
+        "on PostgreSQL (any number of replicas share it); unset: SQLite in recordings_dir.",
+    )
+    sqlite_synchronous: Literal["NORMAL", "FULL"] = Field(
+        "NORMAL",
+        description="SQLite's synchronous level: NORMAL (a committed row survives a SIGKILL of "
+        "the service; a power loss may take the last ones) or FULL (it also survives a power "
+        "loss; each request then waits for a flush of the write-ahead log).",
+    )
+    pending_max_bytes: int = Field(
+        512 * 1024 * 1024,
+        gt=0,
+        description="[bytes] request and response bodies of rows waiting to be rendered; past "
+        "it new recordings are 'dropped' (the only reason for 'dropped').",
+    )
+    render_workers: int = Field(
+        2,
+        ge=0,
+        le=64,
+        description="Render worker processes this service starts (low priority); 0: none "
+        "(standalone workers, or rendering on demand when a recording is fetched).",
+    )
+    render_lease_seconds: float = Field(
+        60.0,
+        gt=0,
+        le=3600,
+        description="[s] how long a render job stays claimed by a worker; a dead worker's job "
+        "goes to another after it.",
+    )
+    workers: int = Field(
+        1, ge=1, le=64, description="uvicorn worker processes of `make serve` (one store)."
     )
     retention_max_bytes: int = Field(
         10 * 1024**3, gt=0, description="Total size of kept recordings; oldest removed first."
@@ -40,21 +71,3 @@ class Settings(BaseSettings):
     )
     warmup: bool = Field(True, description="Compile the GJK kernels at start (/ready waits).")
     log_level: str = Field("info")
-    recording_drain_seconds: float = Field(
-        30.0,
-        gt=0,
-        description="[s] at shutdown, how long the recording writer may drain its backlog; "
-        "what is left stays in the spool and is rendered at the next start.",
-    )
-    recording_writer: Literal["process", "thread"] = Field(
-        "process",
-        description="Where recordings are rendered: a child process (its own core and GIL) or a "
-        "thread of the server (used by tests that inject faults).",
-    )
-    recording_writers: int = Field(
-        2,
-        ge=1,
-        le=16,
-        description="Writer processes rendering recordings side by side (rendering is CPU-bound; "
-        "one per core keeps up with the most). The thread writer is always one.",
-    )

@@ -1,11 +1,12 @@
-"""``POST /cycle-time``: stacker-crane cycle times (SPEC §5, seed §3)."""
+"""``POST /cycle-time``: stacker-crane cycle times (SPEC §5, seed §3).
+
+``compute`` and ``inline`` are this endpoint's entries in the registry (``service.endpoints``),
+which serves the route.
+"""
 
 from __future__ import annotations
 
 import math
-
-from fastapi import APIRouter, Request, Response
-from starlette.concurrency import run_in_threadpool
 
 from core.asrs import AxisTravel, DualJob, SingleJob, cycle_times
 from core.asrs.warehouse import Warehouse
@@ -20,13 +21,9 @@ from schemas.cycle_time import (
     Throughput,
 )
 from schemas.warehouse import Location, RackFace
-from service.deps import RecorderDep, record_and_respond
-from service.recorder import Recorder
 
 #: Requests with up to this many jobs are computed on the event loop.
 INLINE_JOBS = 200
-
-router = APIRouter(tags=["cycle-time"])
 
 
 def _point(p, warehouse: Warehouse | None, loc: tuple) -> tuple[float, float]:
@@ -58,18 +55,15 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
     return jobs
 
 
-@router.post("/cycle-time", response_model=CycleTimeResponse)
-async def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
+def inline(body: CycleTimeRequest) -> bool:
+    """Well under a millisecond without many jobs: less than the hop to the thread pool."""
+    return len(body.jobs) <= INLINE_JOBS
+
+
+def compute(body: CycleTimeRequest, warehouse: Warehouse) -> CycleTimeResponse:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
-    # well under a millisecond without many jobs: less than the hop to the thread pool
-    if len(body.jobs) <= INLINE_JOBS:
-        return _cycle_time(body, request, recorder)
-    return await run_in_threadpool(_cycle_time, body, request, recorder)
-
-
-def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) -> Response:
     if body.warehouse:
-        w: Warehouse | None = request.app.state.warehouse
+        w: Warehouse | None = warehouse
         length, height = w.length, w.height
         horizontal, vertical = w.crane.travel.travel(), w.crane.lift.travel()
         tlu = w.crane.load_unload_time if body.load_unload_time is None else body.load_unload_time
@@ -128,4 +122,4 @@ def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) ->
         ],
         jobs_total_time=result.jobs_total_time,
     )
-    return record_and_respond(request, recorder, "cycle-time", body, out)
+    return out

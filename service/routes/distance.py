@@ -1,44 +1,33 @@
 """``POST /distance``: GJK distance / EPA penetration for a pair, or one body against a scene.
 
 Thin adapter: parse (``schemas.distance``) -> map (``service.mappers``) -> ``core.geometry`` ->
-record -> map back. Bad geometry is raised by core as ``InvalidInput`` (422 via the error table);
-non-convergence is a ``status`` in the result, never an error.
+map back. Bad geometry is raised by core as ``InvalidInput`` (422 via the error table);
+non-convergence is a ``status`` in the result, never an error. ``compute`` and ``inline`` are
+this endpoint's entries in the registry (``service.endpoints``), which serves the route.
 """
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request, Response
-from starlette.concurrency import run_in_threadpool
+from pydantic import BaseModel
 
 from core import geometry
 from schemas.distance import DistancePairResponse, DistanceRequest, DistanceSceneResponse
-from service.deps import RecorderDep, record_and_respond
 from service.mappers import distance_call, distance_pair_response, distance_scene_response
-from service.recorder import Recorder
 
 #: Scenes up to this many obstacles are computed on the event loop.
 INLINE_OBSTACLES = 100
 
-router = APIRouter(tags=["distance"])
+
+def inline(body: DistanceRequest) -> bool:
+    """A pair or a small scene takes microseconds, less than the hop to the thread pool; large
+    scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop."""
+    return body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES
 
 
-@router.post(
-    "/distance",
-    response_model=DistancePairResponse | DistanceSceneResponse,
-    summary="Distance, closest points and penetration between convex bodies (GJK + EPA)",
-)
-async def distance(body: DistanceRequest, request: Request, recorder: RecorderDep) -> Response:
+def compute(body: DistanceRequest, warehouse: object = None) -> BaseModel:
     """With ``b``: one pair, the result at the top level. With ``obstacles``: ``a`` against each
     (results in input order, or only those within ``max_distance``), plus ``nearest`` and
     ``min_distance`` over all obstacles (among colliding ones the deepest is nearest)."""
-    # a pair or a small scene takes microseconds, less than the hop to the thread pool; large
-    # scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop
-    if body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES:
-        return _distance(body, request, recorder)
-    return await run_in_threadpool(_distance, body, request, recorder)
-
-
-def _distance(body: DistanceRequest, request: Request, recorder: Recorder) -> Response:
     call = distance_call(body)
     out: DistancePairResponse | DistanceSceneResponse
     if call.b is not None:
@@ -48,4 +37,4 @@ def _distance(body: DistanceRequest, request: Request, recorder: Recorder) -> Re
             call.a, call.obstacles, max_distance=call.max_distance, **call.options
         )
         out = distance_scene_response(scene)
-    return record_and_respond(request, recorder, "distance", body, out)
+    return out

@@ -1,4 +1,8 @@
-"""``POST /plan``: the seed paper's n-period trajectories for 1 to 16 axes (SPEC §4)."""
+"""``POST /plan``: the seed paper's n-period trajectories for 1 to 16 axes (SPEC §4).
+
+``compute`` and ``inline`` are this endpoint's entries in the registry (``service.endpoints``),
+which serves the route.
+"""
 
 from __future__ import annotations
 
@@ -7,18 +11,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, Request, Response
-from starlette.concurrency import run_in_threadpool
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import TrajectoryPlan, plan_trapezoid
-from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
-from service.deps import RecorderDep, record_and_respond
-from service.recorder import Recorder
-
-router = APIRouter(tags=["plan"])
-
+from schemas.plan import ClearanceOut, PlanRequest
 
 CRANE_AXES = ["travel", "lift", "fork"]
 
@@ -107,8 +104,13 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
 INLINE_VALUES = 100_000
 
 
-def _light(body: PlanRequest) -> bool:
-    """A plan cheap enough to compute inline: bounded sampling and no clearance check."""
+def inline(body: PlanRequest) -> bool:
+    """A plan cheap enough to compute on the event loop: bounded sampling and no clearance.
+
+    A typical plan takes a millisecond or two; the hop to the thread pool costs about as much
+    again (bench/bench_plan.py), so light plans run inline and only large samplings and
+    clearance checks, which could hold the event loop for tens of milliseconds, go to the pool.
+    """
     axes = len(body.current_position) if body.current_position is not None else 3
     count = body.samples if body.samples is not None else None
     if body.at_times is not None:
@@ -118,25 +120,13 @@ def _light(body: PlanRequest) -> bool:
     return not body.clearance and count is not None and count * axes <= INLINE_VALUES
 
 
-@router.post("/plan", response_model=PlanResponse)
-async def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Response:
+def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
     """Plan a rest-to-rest move with the n-period trapezoid and sample it.
 
     The paper's mode (``duration`` + ``n``), or minimum time within ``max_velocity`` and
     ``max_acceleration`` (optionally for a given ``n``, or stretched to a given ``duration``),
     with ``phase``, ``time`` or ``none`` synchronization across axes.
     """
-    # A typical plan takes a millisecond or two; the hop to the thread pool costs about as
-    # much again (bench/bench_plan.py), so light plans run inline and only large samplings
-    # and clearance checks, which could hold the event loop for tens of milliseconds, go to
-    # the pool.
-    if _light(body):
-        return _plan(body, request, recorder)
-    return await run_in_threadpool(_plan, body, request, recorder)
-
-
-def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
-    warehouse = request.app.state.warehouse
     axes = _axes(body, warehouse)
     result = plan_trapezoid(
         current_position=axes.current,
@@ -157,4 +147,4 @@ def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
     if body.clearance:
         clearance = crane_clearance(warehouse, result)
         out["clearance"] = ClearanceOut(**dataclasses.asdict(clearance)).model_dump()
-    return record_and_respond(request, recorder, "plan", body, out)
+    return out

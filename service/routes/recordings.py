@@ -1,8 +1,9 @@
-"""``GET /recordings`` and ``GET /recordings/{recording_id}``: find and fetch recordings (SPEC §9).
+"""``GET /recordings`` and ``GET /recordings/{recording_id}``: find and fetch recordings.
 
-Ids are validated against ``^[0-9a-f]{32}$`` before anything else (422 otherwise) and looked up
-in the recorder's catalog: the path on disk is built by the recorder from the catalog entry,
-never from client text, so no client input reaches the filesystem.
+The listing is a query on the record of requests (SPEC §13). Ids are validated against
+``^[0-9a-f]{32}$`` before anything else (422 otherwise) and looked up in the store: a file's
+path is built by the store from the row, never from client text, so no client input reaches
+the filesystem. A row not drawn yet is drawn on demand, so a kept id always gets its file.
 """
 
 from __future__ import annotations
@@ -11,12 +12,13 @@ from datetime import UTC, datetime
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path, Query
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import FileResponse, JSONResponse, Response
 from pydantic import Field
 
 from schemas.common import ResponseModel
 from service.deps import RecorderDep
 from service.errors import error_body
+from service.recording.store import Row, StoreError, iso_utc
 
 router = APIRouter(tags=["recordings"])
 
@@ -35,8 +37,8 @@ class RecordingInfo(ResponseModel):
     created: str = Field(description="when the request was answered, ISO 8601 UTC")
     size: int | None = Field(description="[bytes] size of the .rrd; null until kept")
     status: RecordingStatus = Field(
-        description="'pending': accepted, being written; 'kept': the .rrd is complete; "
-        "'failed': given up after errors"
+        description="'pending': recorded, not drawn yet (fetching it draws it now); 'kept': "
+        "drawn, the .rrd is complete; 'failed': it could not be drawn"
     )
     url: str = Field(description="where to GET the .rrd")
 
@@ -52,7 +54,7 @@ class RecordingList(ResponseModel):
 
 
 class RecordingStatusBody(ResponseModel):
-    """Returned instead of the file while it is not available."""
+    """Returned instead of the file when it cannot be drawn."""
 
     id: str
     status: RecordingStatus
@@ -61,8 +63,22 @@ class RecordingStatusBody(ResponseModel):
     detail: str
 
 
-def _info(entry_dict: dict) -> RecordingInfo:
-    return RecordingInfo(**entry_dict, url=f"/recordings/{entry_dict['id']}")
+def _info(row: Row) -> RecordingInfo:
+    return RecordingInfo(
+        id=row.id,
+        endpoint=row.endpoint,
+        created=iso_utc(row.created_ns),
+        size=row.size,
+        status=row.state,
+        url=f"/recordings/{row.id}",
+    )
+
+
+def _unavailable(exc: StoreError) -> JSONResponse:
+    return JSONResponse(
+        error_body("store_unavailable", [], f"the record of requests cannot be read: {exc}"),
+        status_code=503,
+    )
 
 
 #: ISO 8601 date or date-time, optional fraction and offset (``Z`` or ``±hh:mm``).
@@ -91,7 +107,10 @@ def _ns(field: str, value: str | None) -> int | None:
 @router.get(
     "/recordings",
     response_model=RecordingList,
-    responses={422: {"description": "a filter is malformed (names the field and the value)"}},
+    responses={
+        422: {"description": "a filter is malformed (names the field and the value)"},
+        503: {"description": "the store cannot be read"},
+    },
 )
 def list_recordings(
     recorder: RecorderDep,
@@ -125,16 +144,19 @@ def list_recordings(
         since_ns, until_ns = _ns("since", since), _ns("until", until)
     except _BadTime as exc:
         return JSONResponse(error_body("value_error", ["query", exc.field], str(exc)), 422)
-    items, count, nxt = recorder.catalog.page(
-        endpoint=endpoint,
-        status=status,
-        since_ns=since_ns,
-        until_ns=until_ns,
-        limit=limit,
-        cursor=after,
-    )
+    try:
+        items, count, nxt = recorder.page(
+            endpoint=endpoint,
+            state=status,
+            since_ns=since_ns,
+            until_ns=until_ns,
+            limit=limit,
+            cursor=after,
+        )
+    except StoreError as exc:
+        return _unavailable(exc)
     return RecordingList(
-        items=[_info(e.as_dict()) for e in items],
+        items=[_info(row) for row in items],
         count=count,
         next_cursor=None if nxt is None else f"{nxt[0]}-{nxt[1]}",
     )
@@ -148,20 +170,23 @@ def list_recordings(
             "content": {"application/octet-stream": {}},
             "description": "the complete .rrd (open it with `rerun <file>.rrd`)",
         },
-        202: {"model": RecordingStatusBody, "description": "accepted, still being written"},
         404: {"description": "no recording with this id (never recorded, or removed)"},
-        410: {"model": RecordingStatusBody, "description": "the recording failed"},
+        410: {"model": RecordingStatusBody, "description": "the recording could not be drawn"},
+        503: {"description": "the store cannot be read"},
     },
 )
-def get_recording(
+async def get_recording(
     recorder: RecorderDep,
     recording_id: Annotated[
         str, Path(pattern=ID_PATTERN, description="the recording id (32 hex digits)")
     ],
 ):
-    """The ``.rrd`` file (``application/octet-stream``); 202 while pending, 404 if unknown."""
-    entry, path = recorder.lookup(recording_id)
-    if entry is None or (entry.status == "kept" and path is None):
+    """The ``.rrd`` file (``application/octet-stream``), drawn now if it was not yet."""
+    try:
+        row, data = await recorder.fetch(recording_id)
+    except StoreError as exc:
+        return _unavailable(exc)
+    if row is None:
         return JSONResponse(
             error_body(
                 "not_found",
@@ -170,17 +195,16 @@ def get_recording(
             ),
             status_code=404,
         )
-    if entry.status == "kept":
-        return FileResponse(
-            path, media_type="application/octet-stream", filename=f"{recording_id}.rrd"
+    if data is None:
+        body = RecordingStatusBody(
+            id=row.id,
+            status="failed",
+            endpoint=row.endpoint,
+            created=iso_utc(row.created_ns),
+            detail=f"the recording could not be drawn: {row.error or 'see the service log'}",
         )
-    body = RecordingStatusBody(
-        id=entry.id,
-        status=entry.status,
-        endpoint=entry.endpoint,
-        created=entry.as_dict()["created"],
-        detail="being written; retry shortly"
-        if entry.status == "pending"
-        else f"the recording could not be written: {entry.error or 'see the service log'}",
-    )
-    return JSONResponse(body.model_dump(), status_code=202 if entry.status == "pending" else 410)
+        return JSONResponse(body.model_dump(), status_code=410)
+    disposition = {"content-disposition": f'attachment; filename="{recording_id}.rrd"'}
+    if isinstance(data, bytes):
+        return Response(data, media_type="application/octet-stream", headers=disposition)
+    return FileResponse(data, media_type="application/octet-stream", filename=f"{recording_id}.rrd")

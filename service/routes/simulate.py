@@ -1,24 +1,28 @@
-"""``POST /simulate``: guarded motion among obstacles (SPEC §7, seed §5 Example 1)."""
+"""``POST /simulate``: guarded motion among obstacles (SPEC §7, seed §5 Example 1).
+
+``compute`` and ``inline`` are this endpoint's entries in the registry (``service.endpoints``),
+which serves the route.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from fastapi import APIRouter, Request, Response
 
 from core.sim import Obstacle, simulate
 from schemas.simulate import ContactOut, Sample, SimulateRequest, SimulateResponse
-from service.deps import RecorderDep, record_and_respond
 from service.mappers import distance_body_to_core
-
-router = APIRouter(tags=["simulate"])
 
 DEFAULT_STEPS = 200
 
 
-@router.post("/simulate", response_model=SimulateResponse)
-def simulate_route(body: SimulateRequest, request: Request, recorder: RecorderDep) -> Response:
+def inline(body: SimulateRequest) -> bool:
+    """Never: a simulation steps through up to its ``max_steps`` (in the thread pool)."""
+    return False
+
+
+def compute(body: SimulateRequest, warehouse: object = None) -> SimulateResponse:
     """Move a body toward a goal: slide, push, detour or stop on contact."""
     moving = distance_body_to_core(body.body, ("body",))
     obstacles = [
@@ -59,4 +63,4 @@ def simulate_route(body: SimulateRequest, request: Request, recorder: RecorderDe
         ],
         obstacle_positions=result.obstacle_positions.tolist(),
     )
-    return record_and_respond(request, recorder, "simulate", body, out)
+    return out

@@ -49,6 +49,7 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
@@ -1458,3 +1459,55 @@ def _send_blueprint(rec: rr.RecordingStream, key: str) -> None:
     if layout is None:
         layout = _LAYOUTS[key] = _Layout(_BLUEPRINTS[key]())
     layout.send(rec)
+
+
+# ============================================================================ the worker's API
+
+
+@dataclass(frozen=True)
+class RenderContext:
+    """What a drawing needs besides the request: the service's configured warehouse."""
+
+    warehouse: Any
+
+
+@dataclass(frozen=True)
+class RenderJob:
+    """One row to draw: ids, time, and the bodies as their validated wire models."""
+
+    id: str
+    endpoint: str
+    created_ns: int
+    request: Any
+    response: Any
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """A drawn recording: the complete ``.rrd`` and the drawing's error, if it raised."""
+
+    rrd: bytes
+    visuals_error: str | None
+
+
+class Renderer:
+    """Draws recordings; owns Rerun for the one thread that calls it."""
+
+    def __init__(self, context: RenderContext) -> None:
+        self.context = context
+
+    def render(self, job: RenderJob) -> Rendered:
+        rrd, error = render(
+            job.endpoint,
+            job.id,
+            job.created_ns,
+            job.request.model_dump(mode="json", exclude_defaults=True),
+            job.response.model_dump(mode="json"),
+        )
+        return Rendered(rrd, error)
+
+    def render_many(self, jobs: Sequence[RenderJob]) -> list[Rendered]:
+        return [self.render(j) for j in jobs]
+
+    def close(self) -> None:
+        cleanup()

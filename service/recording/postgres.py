@@ -1,0 +1,120 @@
+"""The shared store: PostgreSQL (``ASRS_DATABASE_URL=postgresql://...``), for several replicas.
+
+The same tables as SQLite, plus ``recording_files`` (id, the ``.rrd`` bytes): every replica
+behind a load balancer serves every recording, and render workers run wherever the database is
+reachable. Render workers claim rows with ``SELECT ... FOR UPDATE SKIP LOCKED`` (the standard
+work queue: concurrent claims skip each other's rows instead of waiting). Connections come from
+a pool (psycopg 3); a connection the server dropped is replaced by the pool's check, so the store
+recovers by itself when the database is back.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import psycopg
+import psycopg_pool
+
+from service.recording.store import SCHEMA, Done, Row, Store, StoreError
+
+#: [s] to open a connection, and the longest a statement may take: a database that does not
+#: answer fails the request's recording, not the request.
+CONNECT_TIMEOUT = 3
+STATEMENT_TIMEOUT_MS = 5_000
+POOL_MAX = 8
+
+_PLACEHOLDER = re.compile(r"\?")
+#: an arbitrary advisory lock key that serialises schema creation across replicas
+_SCHEMA_LOCK = 0x6173_7273  # "asrs"
+_FILES = (
+    "CREATE TABLE IF NOT EXISTS recording_files (id TEXT PRIMARY KEY"
+    " REFERENCES recordings (id) ON DELETE CASCADE, rrd BYTEA NOT NULL)"
+)
+
+
+class PostgresStore(Store):
+    """Rows and rendered bytes on a PostgreSQL database."""
+
+    BLOB = "BYTEA"
+    blocking = True
+
+    def __init__(self, url: str) -> None:
+        self.url = _redact(url)
+        self._sql: dict[str, str] = {}
+        self.pool = psycopg_pool.ConnectionPool(
+            url,
+            min_size=1,
+            max_size=POOL_MAX,
+            open=False,
+            check=psycopg_pool.ConnectionPool.check_connection,
+            kwargs={
+                "connect_timeout": CONNECT_TIMEOUT,
+                "options": f"-c statement_timeout={STATEMENT_TIMEOUT_MS}",
+                "application_name": "asrs-motion",
+            },
+            timeout=CONNECT_TIMEOUT,
+        )
+        self.pool.open(wait=False)
+        try:
+            self._create()
+        except StoreError:
+            self.pool.close()
+            raise
+
+    def _q(self, sql: str) -> str:
+        """The statement with psycopg's ``%s`` placeholders (cached)."""
+        out = self._sql.get(sql)
+        if out is None:
+            out = self._sql[sql] = _PLACEHOLDER.sub("%s", sql)
+        return out
+
+    @contextlib.contextmanager
+    def _tx(self, write: bool) -> Iterator[Any]:
+        try:
+            with self.pool.connection() as conn, conn.transaction(), conn.cursor() as cur:
+
+                def execute(sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+                    cur.execute(self._q(sql), params, prepare=True)
+                    return cur.fetchall() if cur.description is not None else []
+
+                yield execute
+        except (psycopg.Error, psycopg_pool.PoolTimeout) as exc:
+            raise StoreError(f"{self.url}: {type(exc).__name__}: {exc}".strip()) from exc
+
+    def _create(self) -> None:
+        # replicas starting together would race on the catalog: one creates, the others wait
+        with self._tx(write=True) as execute:
+            execute("SELECT pg_advisory_xact_lock(?)", (_SCHEMA_LOCK,))
+            for statement in (*SCHEMA, _FILES):
+                execute(statement.format(blob=self.BLOB))
+
+    def close(self) -> None:
+        self.pool.close()
+
+    def _claim_sql(self) -> str:
+        return (
+            "UPDATE recordings SET lease_owner = ?, lease_until_ns = ?, attempts = attempts + 1"
+            " WHERE id IN (SELECT id FROM recordings WHERE state = 'pending'"
+            " AND (lease_until_ns IS NULL OR lease_until_ns < ?) AND attempts < ?"
+            " ORDER BY created_ns LIMIT ? FOR UPDATE SKIP LOCKED)"
+            " RETURNING id, endpoint, created_ns, request, response, attempts"
+        )
+
+    def _save_rrd(self, execute: Any, done: Done, staged: Any) -> None:
+        execute(
+            "INSERT INTO recording_files (id, rrd) VALUES (?, ?) ON CONFLICT (id) DO NOTHING",
+            (done.id, done.rrd),
+        )
+
+    def rrd(self, row: Row) -> bytes | None:
+        with self._tx(write=False) as execute:
+            found = execute("SELECT rrd FROM recording_files WHERE id = ?", (row.id,))
+        return bytes(found[0][0]) if found else None
+
+
+def _redact(url: str) -> str:
+    """The URL without its password, for logs and ``/ready``."""
+    return re.sub(r"(://[^:/@]+):[^@]*@", r"\1:***@", url)

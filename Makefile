@@ -23,7 +23,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed-runtime $@
 
 serve: $(VENV)/.installed-runtime
-	exec $(BIN)/uvicorn --factory service.app:create_app --host $(HOST) --port $(PORT)
+	exec $(BIN)/python -m service.serve
 
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check .

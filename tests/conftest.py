@@ -37,8 +37,9 @@ def recordings_dir(tmp_path: Path) -> Path:
 
 @pytest.fixture
 def settings(recordings_dir: Path) -> Settings:
-    """Settings for an isolated app: recordings in a temporary dir, no warm-up thread."""
-    return Settings(recordings_dir=recordings_dir, warmup=False, api_key=None)
+    """Settings for an isolated app: recordings in a temporary dir, no warm-up thread, and no
+    render worker processes (a test draws pending rows with :func:`drain`, in-process)."""
+    return Settings(recordings_dir=recordings_dir, warmup=False, api_key=None, render_workers=0)
 
 
 @pytest.fixture
@@ -53,6 +54,18 @@ def client(app) -> Iterator[TestClient]:
         yield c
 
 
+def drain(client: TestClient) -> int:
+    """Draw every pending row of the client's app now, in this process; rows drawn."""
+    from service.recording.worker import Worker
+
+    recorder = client.app.state.recorder
+    worker = Worker(recorder.settings, store=recorder.store)
+    try:
+        return worker.drain()
+    finally:
+        worker.close()
+
+
 @pytest.fixture
 def make_client():
     """Build a client for custom settings: ``with make_client(settings) as c: ...``."""
@@ -61,3 +74,25 @@ def make_client():
         return TestClient(create_app(settings), raise_server_exceptions=False)
 
     return make
+
+
+@pytest.fixture(scope="session")
+def postgres_cluster():
+    """One PostgreSQL server for the session (started from the machine's binaries)."""
+    from tests.pg import PostgresCluster
+
+    cluster = PostgresCluster()
+    cluster.start()
+    try:
+        yield cluster
+    finally:
+        cluster.remove()
+
+
+@pytest.fixture
+def postgres(postgres_cluster):
+    """The session's server, running, with the service's tables dropped."""
+    if not postgres_cluster.running():
+        postgres_cluster.start()
+    postgres_cluster.reset()
+    return postgres_cluster

@@ -200,8 +200,8 @@ class Recorder:
         return data
 
     def _close_on_demand(self) -> None:
-        if self._on_demand_worker is not None and self._on_demand_worker._renderer is not None:
-            self._on_demand_worker._renderer.close()
+        if self._on_demand_worker is not None:
+            self._on_demand_worker.close()
 
     # -- health -------------------------------------------------------------------------------
 

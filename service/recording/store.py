@@ -25,7 +25,7 @@ import contextlib
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -57,9 +57,10 @@ SCHEMA = (
         owner TEXT PRIMARY KEY,
         seen_ns BIGINT NOT NULL
     )""",
+    "CREATE TABLE IF NOT EXISTS store_probe (k INTEGER PRIMARY KEY, at_ns BIGINT NOT NULL)",
 )
 
-_ROW = "id, endpoint, created_ns, state, size, error"
+_ROW = "id, endpoint, created_ns, state, size, error, attempts, lease_owner"
 _JOB = "id, endpoint, created_ns, request, response, attempts"
 
 
@@ -77,6 +78,8 @@ class Row:
     state: str
     size: int | None
     error: str | None
+    attempts: int = 0
+    lease_owner: str | None = None
 
 
 @dataclass(frozen=True)
@@ -107,8 +110,11 @@ def day_of(created_ns: int) -> str:
 
 
 def iso_utc(created_ns: int) -> str:
-    """ISO 8601 in UTC, microseconds, ``+00:00``."""
-    return datetime.fromtimestamp(created_ns / 1e9, UTC).isoformat(timespec="microseconds")
+    """ISO 8601 in UTC, ``+00:00``, to the microsecond, truncated (never later than the time:
+    a listing filtered with ``since`` = this text includes the row)."""
+    seconds, ns = divmod(created_ns, 1_000_000_000)
+    when = datetime.fromtimestamp(seconds, UTC) + timedelta(microseconds=ns // 1000)
+    return when.isoformat(timespec="microseconds")
 
 
 class Store:
@@ -335,9 +341,13 @@ class Store:
             self._save_rrd(execute, done, staged)
 
     def probe(self) -> None:
-        """Raise :class:`StoreError` unless a write transaction can begin."""
+        """Raise :class:`StoreError` unless the store takes a write (one row of its own)."""
         with self._tx(write=True) as execute:
-            execute("SELECT 1")
+            execute(
+                "INSERT INTO store_probe (k, at_ns) VALUES (1, ?)"
+                " ON CONFLICT (k) DO UPDATE SET at_ns = excluded.at_ns",
+                (time.time_ns(),),
+            )
 
     def heartbeat(self, owner: str) -> None:
         """Say ``owner`` is alive (a write: it also probes that the store takes writes)."""

@@ -63,6 +63,7 @@ class Worker:
         owner: str | None = None,
     ) -> None:
         self.settings = settings
+        self._owns_store = store is None
         self.store = store if store is not None else open_store(settings)
         self.metrics = metrics
         self.owner = owner or f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
@@ -219,7 +220,8 @@ class Worker:
             self._live.close()
         if self._renderer is not None:
             self._renderer.close()
-        self.store.close()
+        if self._owns_store:
+            self.store.close()
 
 
 def _open_worker(settings: Settings, stop: threading.Event, metrics: Any) -> Worker | None:

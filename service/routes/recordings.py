@@ -8,7 +8,7 @@ the filesystem. A row not drawn yet is drawn on demand, so a kept id always gets
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path, Query
@@ -85,6 +85,9 @@ def _unavailable(exc: StoreError) -> JSONResponse:
 TIME_PATTERN = r"^\d{4}-\d{2}-\d{2}([T ]\d{2}:\d{2}(:\d{2}(\.\d{1,9})?)?)?(Z|[+-]\d{2}(:?\d{2})?)?$"
 
 
+_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+
+
 class _BadTime(ValueError):
     def __init__(self, field: str, value: str, why: str) -> None:
         super().__init__(f"{field} = {value!r} is not an ISO 8601 date-time: {why}")
@@ -101,7 +104,8 @@ def _ns(field: str, value: str | None) -> int | None:
         raise _BadTime(field, value, str(exc)) from None
     if parsed.tzinfo is None:
         parsed = parsed.replace(tzinfo=UTC)
-    return int(parsed.timestamp() * 1e9)
+    # exact: a float timestamp would round a microsecond-precise time off by up to 1 µs
+    return (parsed - _EPOCH) // timedelta(microseconds=1) * 1000
 
 
 @router.get(

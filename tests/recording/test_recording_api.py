@@ -1,15 +1,18 @@
-"""Recordings over HTTP: listing, fetching, path safety, and faults that never fail a request."""
+"""Recordings over HTTP: listing, fetching (drawn on demand), path safety, and faults that never
+fail a request."""
 
 from __future__ import annotations
 
-import threading
 import time
 from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from service.recording import render as recording
+from service.recording import render
+from service.recording.store import MAX_ATTEMPTS
 from service.settings import Settings
+from tests.conftest import drain
+from tests.pg import wait_for
 from tests.recording import rrd
 
 CYCLE = {
@@ -35,7 +38,8 @@ def test_list_newest_first_with_filters_and_pages(client):
         endpoint, body = ("plan", PLAN) if k % 3 == 0 else ("cycle-time", CYCLE)
         ids.append((endpoint, post(client, endpoint, body).json()["recording_id"]))
         time.sleep(0.002)
-    assert client.app.state.recorder.wait_idle(30)
+    assert client.get("/recordings").json()["items"][0]["status"] == "pending"
+    assert drain(client) == 7
 
     everything = client.get("/recordings").json()
     assert everything["count"] == 7 and everything["next_cursor"] is None
@@ -70,40 +74,41 @@ def test_list_newest_first_with_filters_and_pages(client):
     assert client.get("/recordings", params={"since": future}).json()["items"] == []
 
 
-def test_get_recording_file_pending_and_unknown(make_client, settings, monkeypatch):
-    with make_client(settings.model_copy(update={"recording_writer": "thread"})) as client:
-        _file_pending_unknown(client, monkeypatch)
-
-
-def _file_pending_unknown(client, monkeypatch):
+def test_a_pending_recording_is_drawn_when_fetched(client):
     out = post(client, "cycle-time", CYCLE).json()
-    assert client.app.state.recorder.wait_idle(30)
+    recorder = client.app.state.recorder
+    assert recorder.get(out["recording_id"]).state == "pending"
     r = client.get(f"/recordings/{out['recording_id']}")
     assert r.status_code == 200
     assert r.headers["content-type"] == "application/octet-stream"
     assert f'filename="{out["recording_id"]}.rrd"' in r.headers["content-disposition"]
-    _, path = client.app.state.recorder.lookup(out["recording_id"])
-    assert r.content == path.read_bytes()
-
-    gate = threading.Event()
-    real = recording.begin
-
-    def held(*args, **kwargs):
-        gate.wait(10)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(recording, "begin", held)
-    pending = post(client, "cycle-time", CYCLE).json()["recording_id"]
-    r = client.get(f"/recordings/{pending}")
-    assert r.status_code == 202
-    assert r.json()["status"] == "pending" and r.json()["id"] == pending
-    gate.set()
-    assert client.app.state.recorder.wait_idle(30)
-    assert client.get(f"/recordings/{pending}").status_code == 200
+    row = recorder.get(out["recording_id"])
+    assert row.state == "kept" and row.size == len(r.content)
+    path = recorder.store.rrd(row)
+    assert r.content == path.read_bytes() and rrd.read(path).complete
+    assert metric(client, "asrs_recordings_rendered_on_demand_total", endpoint="cycle-time") == 1
+    again = client.get(f"/recordings/{out['recording_id']}")  # now served from the file
+    assert again.content == r.content
+    assert metric(client, "asrs_recordings_rendered_on_demand_total", endpoint="cycle-time") == 1
 
     r = client.get("/recordings/" + "0" * 32)
     assert r.status_code == 404
     assert r.json()["detail"][0]["type"] == "not_found"
+
+
+def test_a_kept_recording_whose_file_was_lost_is_drawn_again(client):
+    out = post(client, "plan", PLAN).json()
+    assert drain(client) == 1
+    recorder = client.app.state.recorder
+    row = recorder.get(out["recording_id"])
+    path = recorder.store.rrd(row)
+    first = rrd.read(path)
+    path.unlink()
+    r = client.get(f"/recordings/{out['recording_id']}")
+    assert r.status_code == 200 and path.read_bytes() == r.content
+    again = rrd.read(path)
+    assert again.complete and again.recording_id == out["recording_id"]
+    assert again.static == first.static and again.entities == first.entities
 
 
 @pytest.mark.parametrize(
@@ -132,11 +137,12 @@ def test_path_safety(client, attempt):
     assert r.headers["content-type"].startswith("application/json")
 
 
-def test_only_catalogued_files_are_served(client, recordings_dir):
+def test_only_recorded_files_are_served(client, recordings_dir):
     """A file that looks like a recording but was never recorded is not served."""
     out = post(client, "cycle-time", CYCLE).json()
-    assert client.app.state.recorder.wait_idle(30)
-    _, path = client.app.state.recorder.lookup(out["recording_id"])
+    assert drain(client) == 1
+    recorder = client.app.state.recorder
+    path = recorder.store.rrd(recorder.get(out["recording_id"]))
     stranger = "f" * 32
     (path.parent / f"{stranger}.rrd").write_bytes(b"planted")
     (recordings_dir.parent / f"{'e' * 32}.rrd").write_bytes(b"outside")
@@ -144,33 +150,25 @@ def test_only_catalogued_files_are_served(client, recordings_dir):
     assert client.get(f"/recordings/{'e' * 32}").status_code == 404
 
 
-def test_a_broken_writer_never_fails_a_request(make_client, settings, monkeypatch):
-    with make_client(settings.model_copy(update={"recording_writer": "thread"})) as client:
-        _broken_writer(client, monkeypatch)
-
-
-def _broken_writer(client, monkeypatch):
-    def broken(*args, **kwargs):
+def test_a_recording_that_cannot_be_drawn_is_failed_not_the_request(client, monkeypatch):
+    def broken(self, job):
         raise RuntimeError("rerun exploded")
 
-    monkeypatch.setattr(recording, "begin", broken)
-    recorder = client.app.state.recorder
-    first = post(client, "cycle-time", CYCLE)
-    assert first.json()["recording"] == "kept"
-    deadline = time.monotonic() + 15
-    while recorder.ready()[0] and time.monotonic() < deadline:
-        time.sleep(0.02)
-
-    r = post(client, "cycle-time", CYCLE)
-    assert r.json()["recording"] == "failed" and r.json()["recording_id"] is None
-    assert "x-recording-id" not in r.headers
-    assert r.json()["single_command"] == first.json()["single_command"]
-    ready = client.get("/ready")
-    assert ready.status_code == 503 and "rerun exploded" in ready.json()["recorder"]
-    assert metric(client, "asrs_recordings_failed_total", endpoint="cycle-time", stage="recorder")
-    text = client.get("/metrics").text
-    assert 'asrs_recordings_failed_total{endpoint="cycle-time",stage="recorder"} 1.0' in text
-    assert "asrs_recorder_healthy 0.0" in text
+    monkeypatch.setattr(render.Renderer, "render", broken)
+    monkeypatch.setattr(render.Renderer, "render_many", lambda self, jobs: broken(self, jobs[0]))
+    out = post(client, "cycle-time", CYCLE).json()
+    assert out["recording"] == "kept"
+    assert drain(client) == MAX_ATTEMPTS  # claimed again after each failure, then given up
+    assert drain(client) == 0
+    row = client.app.state.recorder.get(out["recording_id"])
+    assert row.state == "failed" and "rerun exploded" in row.error
+    r = client.get(f"/recordings/{out['recording_id']}")
+    assert r.status_code == 410 and "rerun exploded" in r.json()["detail"]
+    listed = client.get("/recordings", params={"status": "failed"}).json()
+    assert [i["id"] for i in listed["items"]] == [out["recording_id"]]
+    # the service itself is fine: the next request is recorded as usual
+    assert post(client, "cycle-time", CYCLE).json()["recording"] == "kept"
+    assert client.get("/ready").status_code == 200
 
 
 def test_an_unusable_recordings_dir_never_fails_a_request(make_client, tmp_path):
@@ -180,8 +178,14 @@ def test_an_unusable_recordings_dir_never_fails_a_request(make_client, tmp_path)
     with make_client(settings) as client:
         r = post(client, "cycle-time", CYCLE)
         assert r.json()["recording"] == "failed" and r.json()["recording_id"] is None
-        assert client.get("/ready").status_code == 503
-        assert client.get("/recordings").json()["items"] == []
+        ready = client.get("/ready")
+        assert ready.status_code == 503 and "not-a-dir" in ready.json()["recorder"]["fault"]
+        assert client.get("/recordings").status_code == 503
+        failed = metric(
+            client, "asrs_recordings_failed_total", endpoint="cycle-time", stage="recorder"
+        )
+        assert failed == 1
+        assert "asrs_recorder_healthy 0.0" in client.get("/metrics").text
 
 
 def test_recording_disabled(make_client, tmp_path):
@@ -192,29 +196,46 @@ def test_recording_disabled(make_client, tmp_path):
         r = post(client, "cycle-time", CYCLE)
         assert r.json()["recording"] == "disabled" and r.json()["recording_id"] is None
         assert "x-recording-id" not in r.headers
-        assert client.get("/ready").json()["recorder"] == "disabled"
+        assert client.get("/ready").json()["recorder"] == {"state": "disabled"}
 
 
 def test_recordings_survive_an_app_restart(make_client, settings):
     with make_client(settings) as client:
         rid = post(client, "cycle-time", CYCLE).json()["recording_id"]
-    with make_client(settings) as client:  # the lifespan drained the first app's writer
+    with make_client(settings) as client:  # nothing drew it: the row waited in the store
         listing = client.get("/recordings").json()
         assert [i["id"] for i in listing["items"]] == [rid]
         assert listing["items"][0]["endpoint"] == "cycle-time"
+        assert listing["items"][0]["status"] == "pending"
         r = client.get(f"/recordings/{rid}")
         assert r.status_code == 200
     path = settings.recordings_dir / listing["items"][0]["created"][:10] / f"{rid}.rrd"
     assert rrd.read(path).complete
 
 
-def test_metrics_count_requests_and_recordings(client):
-    post(client, "cycle-time", CYCLE)
-    assert client.app.state.recorder.wait_idle(30)
-    text = client.get("/metrics").text
+def test_metrics_count_requests_and_the_render_workers_recordings(make_client, settings):
+    with make_client(settings.model_copy(update={"render_workers": 1})) as client:
+        post(client, "cycle-time", CYCLE)
+        assert client.app.state.recorder.wait_idle(60)
+        text = client.get("/metrics").text
     assert 'asrs_http_requests_total{method="POST",route="/cycle-time",status="200"} 1.0' in text
+    assert 'asrs_recordings_kept_total{endpoint="cycle-time"} 1.0' in text
+    # counted by the render worker process, read from its multiprocess files
     assert 'asrs_recordings_written_total{endpoint="cycle-time"} 1.0' in text
+    assert 'asrs_recordings{state="kept"} 1.0' in text and "asrs_recording_backlog 0.0" in text
     assert "asrs_recording_bytes_total" in text and "asrs_http_request_duration_seconds" in text
+
+
+def test_pending_rows_over_their_cap_are_dropped_and_counted(make_client, settings):
+    with make_client(settings.model_copy(update={"pending_max_bytes": 3_000})) as client:
+        states = [post(client, "cycle-time", CYCLE).json()["recording"] for _ in range(6)]
+        assert states[0] == "kept" and states[-1] == "dropped"
+        kept = states.count("kept")
+        assert states == ["kept"] * kept + ["dropped"] * (6 - kept)
+        assert metric(client, "asrs_recordings_dropped_total", endpoint="cycle-time") == 6 - kept
+        assert drain(client) == kept  # what was kept is all there
+        wait_for(lambda: post(client, "cycle-time", CYCLE).json()["recording"] == "kept", 10,
+                 "room again once the backlog is drawn")  # fmt: skip
 
 
 @pytest.mark.parametrize("value", ["0.5", "yesterday", "2026-13-45", "2026-02-30T10:00:00Z"])

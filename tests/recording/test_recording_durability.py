@@ -1,6 +1,6 @@
 """A real server, SIGKILLed mid-burst: every recording id a client received exists, complete.
 
-And the leak test: thousands of recordings in one process keep threads and memory flat.
+And the leak test: thousands of recordings drawn in one process keep threads and memory flat.
 Both are slow (tens of seconds) and run in CI (``.ci/run`` runs the whole suite).
 """
 
@@ -18,6 +18,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from service.recording.sqlite import SqliteStore
+from service.recording.worker import Worker
 from tests.recording import rrd
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -95,8 +97,8 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
     port = free_port()
     log = tmp_path / "server.log"
     proc = start_server(recordings, port, log)
-    writers = _children(proc.pid)  # the recording writer process
-    assert writers, "no writer process"
+    workers = _children(proc.pid)  # the render worker processes
+    assert len(workers) == 2, workers
     try:
         received = asyncio.run(burst(port, total=900, concurrency=24, kill_after=450, proc=proc))
         proc.wait(10)
@@ -106,46 +108,38 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
             proc.wait(10)
     assert proc.returncode == -signal.SIGKILL
     assert len(received) >= 450
-    # The orphaned writer notices its parent is gone and exits (it does not keep writing).
+    # The orphaned render workers see their stdin close and exit (they do not keep drawing).
     deadline = time.monotonic() + 20
-    while any(_alive(pid) for pid in writers) and time.monotonic() < deadline:
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not any(_alive(pid) for pid in writers), "orphaned writer still running"
-    on_disk = {p.stem for p in recordings.glob("*/*.rrd")}
-    missing_at_kill = [rid for rid in received if rid not in on_disk]
+    assert not any(_alive(pid) for pid in workers), "orphaned render worker still running"
+    store = SqliteStore(recordings)
+    try:
+        rows = {rid: store.get(rid) for rid in received}
+    finally:
+        store.close()
+    assert all(row is not None for row in rows.values()), "an acknowledged row was lost"
+    pending_at_kill = [rid for rid, row in rows.items() if row.state == "pending"]
 
     port = free_port()
     proc = start_server(recordings, port, log)
     try:
         base = f"http://127.0.0.1:{port}"
-        deadline = time.monotonic() + 120
-        pending = set(received)
-        while pending and time.monotonic() < deadline:
-            for rid in list(pending):
-                r = httpx.get(f"{base}/recordings/{rid}", timeout=10)
-                assert r.status_code in (200, 202), (rid, r.status_code, r.text)
-                if r.status_code == 200:
-                    pending.discard(rid)
-            time.sleep(0.2)
-        assert not pending, f"{len(pending)} acknowledged recordings never appeared"
-        metrics = httpx.get(f"{base}/metrics", timeout=10).text
+        for rid in received:  # a pending one is drawn by the fetch if no worker did yet
+            r = httpx.get(f"{base}/recordings/{rid}", timeout=30)
+            assert r.status_code == 200, (rid, r.status_code, r.text)
+        listing = httpx.get(f"{base}/recordings", params={"limit": 1000}, timeout=10).json()
     finally:
         proc.terminate()
         proc.wait(30)
     incomplete = [rid for rid in received if not rrd.is_complete(_path(recordings, rid))]
     assert incomplete == []
+    assert listing["count"] == len(set(received)) == len(received)  # each recorded once
     # The kill really left work for the restart (else this test proves nothing).
-    assert missing_at_kill, "the writer had caught up before the kill; burst harder"
-    written_after_restart = sum(
-        float(line.rsplit(" ", 1)[1])
-        for line in metrics.splitlines()
-        if line.startswith("asrs_recordings_written_total{")
-    )
-    assert written_after_restart >= len(missing_at_kill)
+    assert pending_at_kill, "the render workers had caught up before the kill; burst harder"
     print(
-        f"kill test: {len(received)} acknowledged, {len(missing_at_kill)} not yet on disk at the "
-        f"SIGKILL (after the orphaned writer exited), {written_after_restart:.0f} rendered after "
-        "the restart, 0 lost"
+        f"kill test: {len(received)} acknowledged, {len(pending_at_kill)} not yet drawn at the "
+        "SIGKILL, all drawn after the restart, 0 lost"
     )
 
 
@@ -198,21 +192,25 @@ def test_two_thousand_recordings_keep_threads_and_memory_flat(client):
                             "position": [2, 0, 0]}}),
     ]  # fmt: skip
     recorder = client.app.state.recorder
+    worker = Worker(recorder.settings, store=recorder.store)  # one process draws them all
 
     def run(count: int) -> None:
         for k in range(count):
             endpoint, body = bodies[k % len(bodies)]
             r = client.post(f"/{endpoint}", json=body)
             assert r.status_code == 200 and r.json()["recording"] == "kept", r.text
-        assert recorder.wait_idle(120)
+            if k % 100 == 99:
+                worker.drain()
+        worker.drain()
 
-    run(300)  # warm-up: blueprints built, allocator and caches settled
-    threads0, rss0 = len(os.listdir("/proc/self/task")), _rss_mib()
-    run(2000)
-    threads1, rss1 = len(os.listdir("/proc/self/task")), _rss_mib()
-    written = recorder.metrics.registry.get_sample_value
-    total = sum(written("asrs_recordings_written_total", {"endpoint": e}) for e, _ in bodies)
-    assert total == 2300
+    try:
+        run(300)  # warm-up: layouts built, allocator and caches settled
+        threads0, rss0 = len(os.listdir("/proc/self/task")), _rss_mib()
+        run(2000)
+        threads1, rss1 = len(os.listdir("/proc/self/task")), _rss_mib()
+    finally:
+        worker.close()
+    assert recorder.store.stats()["kept"] == 2300
     assert threads1 <= threads0 + 1, (threads0, threads1)
     # send_blueprint per recording would add ~2 threads and ~0.5 MiB each (>1 GiB here)
     assert rss1 - rss0 < 60, (rss0, rss1)

@@ -8,6 +8,8 @@ import re
 import numpy as np
 import pytest
 
+from service.recording.store import day_of
+from tests.conftest import drain
 from tests.recording import rrd
 
 F32 = 1e-6  # Rerun stores positions and sizes as float32
@@ -21,10 +23,12 @@ def record(client, endpoint: str, body: dict) -> tuple[dict, rrd.Recording]:
     assert re.fullmatch(r"[0-9a-f]{32}", out["recording_id"])
     assert r.headers["x-recording-id"] == out["recording_id"] == r.headers["x-request-id"]
     recorder = client.app.state.recorder
-    assert recorder.wait_idle(30)
-    entry, path = recorder.lookup(out["recording_id"])
-    assert entry.status == "kept" and entry.endpoint == endpoint
-    assert path.parent.name == entry.day and path.name == f"{out['recording_id']}.rrd"
+    assert drain(client) == 1
+    row = recorder.get(out["recording_id"])
+    assert row.state == "kept" and row.endpoint == endpoint
+    path = recorder.store.rrd(row)
+    assert path.parent.name == day_of(row.created_ns) and path.name == f"{out['recording_id']}.rrd"
+    assert path.stat().st_size == row.size
     rec = rrd.read(path)
     assert rec.complete, "footer missing"
     assert rec.application_id == "asrs-motion"

@@ -161,9 +161,14 @@ class Recorder:
         return self.store
 
     def page(self, **filters: Any) -> tuple[list[Row], int, tuple[int, str] | None]:
+        """A page of the listing (nothing is recorded while recording is disabled)."""
+        if not self.enabled:
+            return [], 0, None
         return self._require().page(**filters)
 
     def get(self, rid: str) -> Row | None:
+        if not self.enabled:
+            return None
         return self._require().get(rid)
 
     async def fetch(self, rid: str) -> tuple[Row | None, bytes | Path | None]:

@@ -213,18 +213,21 @@ class _outage:
             writable(self.db)
 
 
+def _files(db: Path) -> list[Path]:
+    # not the shared-memory file: SQLite maps it, and a mapping it cannot extend is a SIGBUS
+    return [p for p in (db, db.with_name(db.name + "-wal")) if p.exists()]
+
+
 def read_only(db: Path) -> None:
-    """Make a database file unwritable, even for root: an immutable attribute (``chattr +i``)
-    on the file, its WAL and shared-memory files."""
-    for path in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
-        if path.exists():
-            subprocess.run(["chattr", "+i", str(path)], check=True)
+    """Make a database unwritable, even for root: an immutable attribute (``chattr +i``) on
+    the file and its write-ahead log."""
+    for path in _files(db):
+        subprocess.run(["chattr", "+i", str(path)], check=True)
 
 
 def writable(db: Path) -> None:
-    for path in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
-        if path.exists():
-            subprocess.run(["chattr", "-i", str(path)], check=True)
+    for path in _files(db):
+        subprocess.run(["chattr", "-i", str(path)], check=True)
 
 
 def test_chattr_makes_a_database_read_only_for_this_user(tmp_path):

@@ -1,26 +1,24 @@
-"""Recording on vs off: request latency, sustained recordings per second, a 2,000-request burst.
+"""Recording on vs off: saturation, render throughput, latency, and two replicas on PostgreSQL.
 
-Two uvicorn servers (one worker each) run side by side on loopback, identical except for
-``ASRS_RECORDING_ENABLED``. The load generator runs in this process: a minimal HTTP/1.1
-keep-alive client on asyncio streams (:class:`RawClient`, what wrk does: pre-encoded requests,
-responses read by ``Content-Length``), which costs about a fifth of the CPU per request of an
-httpx client. On a 2-core machine that matters twice: the generator's CPU is taken from the
-server and the writers, and its own latency is added to both sides of the ratio, which hides
-what the recording adds. The httpx client's view of the latency is reported too.
+Services run as ``make serve`` runs them (``python -m service.serve``), on loopback, identical
+but for ``ASRS_RECORDING_ENABLED``; the load generator is wrk (Debian's package: a C client that
+costs the 2 cores far less than the server it measures), and, for latency at a fixed rate, a
+minimal keep-alive HTTP/1.1 client on asyncio streams (:class:`RawClient`, open loop).
 
-1. **Latency at a load the writers keep up with**: open-loop ``POST /plan`` at a fixed rate,
-   rounds alternating between the two servers (the recording server's backlog is drained
-   before each of its rounds ends); p50 and p90 from the scheduled send time, and their ratio;
-   then the same with httpx as the client.
-2. **Sustained rate**: open-loop load at increasing rates on the recording server; the
-   sustained rate is the highest at which the writers keep up (recordings written per second
-   equal to the rate, the backlog does not grow). Then closed-loop load at full speed on both
-   servers: HTTP throughput on vs off, and what the writers manage while the HTTP side takes
-   all the CPU it can.
-3. **Burst**: 2,000 requests at full speed; every acknowledged recording is then read back
-   (footer found), and the time from the last response to an empty backlog is reported.
+1. **Saturation** (the embedded store, 2 uvicorn workers, 2 render workers): wrk with 64
+   connections for 30 s on ``POST /cycle-time`` and on ``POST /plan`` (2 axes, 101 samples),
+   recording on, then off: requests/s and their ratio; none may be dropped. The render
+   workers run at a lower priority, so the backlog grows in the store during the run.
+2. **Render throughput**: then the service is idle and the render workers draw that backlog:
+   renders per second (both workers, and per worker) and the CPU time per render, read from the
+   workers' own CPU clocks.
+3. **Latency** at a load the render workers keep up with: open-loop ``POST /plan`` at a fixed
+   rate, rounds alternating between the two services; p50 and p90, and their ratio.
+4. **PostgreSQL**: two replicas (one uvicorn worker and one render worker each) on one database
+   (a throwaway server started from the machine's binaries), wrk on both at once (32
+   connections each), recording on vs off; then the backlog's drain.
 
-Prints a Markdown section (see bench/run.py). Takes about three minutes.
+Prints a Markdown section (see bench/run.py). Takes about ten minutes.
 """
 
 from __future__ import annotations
@@ -29,37 +27,37 @@ import asyncio
 import contextlib
 import json
 import os
+import re
+import shutil
+import signal
 import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import httpx
 
 ROOT = Path(__file__).resolve().parent.parent
-BODY = {  # a typical crane move: 2 axes, 101 samples (the default)
+sys.path.insert(0, str(ROOT))
+CYCLE = {"rack": {"length": 100.0, "height": 30.0},
+         "max_velocity": {"horizontal": 3.0, "vertical": 1.0}}  # fmt: skip
+PLAN = {  # a typical crane move: 2 axes, 101 samples (the default)
     "current_position": [0.0, 0.0],
     "target_position": [44.0, 17.0],
     "max_velocity": [4.0, 1.0],
     "max_acceleration": 0.5,
     "synchronization": "time",
 }
-PAYLOAD = json.dumps(BODY).encode()
-RATE = 50.0  # [req/s] open-loop rate of part 1
-ROUNDS = 10  # alternating rounds per server: short ones follow the host's drifting speed
+SATURATION_SECONDS = 30
+CONNECTIONS = 64
+WORKERS = 2
+RATE = 100.0  # [req/s] open-loop rate of part 3
+ROUNDS = 10
 ROUND_SECONDS = 2.5
-HTTPX_ROUNDS = 4
-STEPS = (60.0, 90.0, 120.0, 150.0, 180.0)  # [req/s] offered rates of part 2
-STEP_SECONDS = 6.0
-SUSTAIN_SECONDS = 6.0
-CONCURRENCY = 16
-BURST = 2000
-TARGET_RATIO = 1.10
-TARGET_RATE = 100.0
+TARGETS = {"saturation": 0.7, "renders": 400.0, "p50": 1.05, "render_ms": 3.0}
 
 
 def free_port() -> int:
@@ -68,33 +66,71 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(recording: bool, recordings_dir: Path) -> tuple[subprocess.Popen, str]:
-    port = free_port()
-    env = {
-        **os.environ,
-        "ASRS_RECORDINGS_DIR": str(recordings_dir),
-        "ASRS_RECORDING_ENABLED": "true" if recording else "false",
-        "ASRS_WARMUP": "false",
-    }
-    env.pop("ASRS_API_KEY", None)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", "--factory", "service.app:create_app",
-         "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{base}/health", timeout=1).status_code == 200:
-                return proc, base
-        except httpx.HTTPError:
+def ensure_wrk() -> str:
+    found = shutil.which("wrk")
+    if found is None and os.geteuid() == 0:
+        subprocess.run(["apt-get", "install", "-y", "-q", "wrk"], check=True,
+                       capture_output=True)  # fmt: skip
+        found = shutil.which("wrk")
+    if found is None:
+        raise SystemExit("bench_recording needs wrk (Debian package 'wrk')")
+    return found
+
+
+class Service:
+    """``python -m service.serve`` with these settings, on a free port."""
+
+    def __init__(self, **env: str) -> None:
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        full = {k: v for k, v in os.environ.items() if not k.startswith("ASRS_")}
+        full.update(ASRS_WARMUP="false", PORT=str(self.port), ASRS_LOG_LEVEL="warning", **env)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "service.serve"], cwd=ROOT, env=full,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        )  # fmt: skip
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            with contextlib.suppress(httpx.HTTPError):
+                if httpx.get(self.base + "/health", timeout=1).status_code == 200:
+                    return
             time.sleep(0.1)
-    proc.kill()
-    raise RuntimeError("server did not start")
+        raise RuntimeError("service did not start")
+
+    def render_workers(self) -> list[int]:
+        """Pids of the render workers this service started."""
+        pids = []
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            with contextlib.suppress(OSError):
+                cmd = (entry / "cmdline").read_bytes()
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                if b"service.recording.worker" in cmd and ppid == self.proc.pid:
+                    pids.append(int(entry.name))
+        return pids
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(10)
 
 
-_POLL = httpx.Client(timeout=10)
+def cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU time of these processes [s]."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+_POLL = httpx.Client(timeout=30)
 
 
 def metric(base: str, name: str) -> float:
@@ -105,15 +141,41 @@ def metric(base: str, name: str) -> float:
     return total
 
 
-def wait_drained(base: str, timeout: float = 120.0) -> float:
-    """Seconds until the recording backlog is empty (polled 5 times a second, so that the
-    polling itself costs the writer next to nothing)."""
+def wait_drained(base: str, timeout: float = 900.0) -> float:
+    """Seconds until no row is pending (polled 5 times a second)."""
     started = time.perf_counter()
     while time.perf_counter() - started < timeout:
         if metric(base, "asrs_recording_backlog") == 0:
             return time.perf_counter() - started
         time.sleep(0.2)
     raise RuntimeError("backlog did not drain")
+
+
+def wrk(wrk_bin: str, base: str, endpoint: str, body: dict, connections: int, seconds: float,
+        script_dir: Path) -> dict[str, float]:  # fmt: skip
+    """One wrk run: requests/s, p50 and p99 [ms], and non-2xx answers."""
+    script = script_dir / f"{endpoint}.lua"
+    script.write_text(
+        'wrk.method = "POST"\nwrk.headers["Content-Type"] = "application/json"\n'
+        f"wrk.body = {json.dumps(json.dumps(body))}\n"
+    )
+    out = subprocess.run(
+        [wrk_bin, "-t2", f"-c{connections}", f"-d{seconds:.0f}s", "--latency", "-s", str(script),
+         f"{base}/{endpoint}"],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+
+    def ms(label: str) -> float:
+        value, unit = re.search(rf"^\s+{label}\s+([\d.]+)(us|ms|s)\s*$", out, re.M).groups()
+        return float(value) * {"us": 1e-3, "ms": 1.0, "s": 1e3}[unit]
+
+    errors = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    return {
+        "rps": float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1)),
+        "p50": ms("50%"),
+        "p99": ms("99%"),
+        "errors": float(errors.group(1)) if errors else 0.0,
+    }
 
 
 class RawClient:
@@ -126,10 +188,11 @@ class RawClient:
         hostport = base.split("//", 1)[1]
         self.host, port = hostport.rsplit(":", 1)
         self.port = int(port)
+        payload = json.dumps(PLAN).encode()
         self.request = (
             f"POST /plan HTTP/1.1\r\nHost: {hostport}\r\nContent-Type: application/json\r\n"
-            f"Content-Length: {len(PAYLOAD)}\r\n\r\n"
-        ).encode() + PAYLOAD
+            f"Content-Length: {len(payload)}\r\n\r\n"
+        ).encode() + payload
         self.idle: list[tuple[asyncio.StreamReader, asyncio.StreamWriter]] = []
         self.opened: list[asyncio.StreamWriter] = []
         self.slots = asyncio.Semaphore(connections)
@@ -167,25 +230,10 @@ class RawClient:
                 await writer.wait_closed()
 
 
-class HttpxClient:
-    """The same requests through an httpx async client (a typical Python client)."""
-
-    def __init__(self, base: str, connections: int = 64) -> None:
-        limits = httpx.Limits(max_connections=connections)
-        self.client = httpx.AsyncClient(base_url=base, limits=limits, timeout=60)
-
-    async def post(self) -> tuple[int, bytes]:
-        r = await self.client.post("/plan", json=BODY)
-        return r.status_code, r.content
-
-    async def close(self) -> None:
-        await self.client.aclose()
-
-
-async def open_loop(base: str, rate: float, seconds: float, client=RawClient) -> list[float]:
+async def open_loop(base: str, rate: float, seconds: float) -> list[float]:
     """Requests at a fixed rate; latency [s] from each request's scheduled time."""
     latencies: list[float] = []
-    c = client(base)
+    c = RawClient(base)
     try:
         start = time.perf_counter() + 0.05
 
@@ -201,187 +249,192 @@ async def open_loop(base: str, rate: float, seconds: float, client=RawClient) ->
     return latencies
 
 
-async def closed_loop(base: str, concurrency: int, *, seconds=None, count=None):
-    """Full-speed load; returns (recording states, recording ids, elapsed [s])."""
-    states: list[str] = []
-    ids: list[str] = []
-    c = RawClient(base)
-    try:
-        started = time.perf_counter()
-        todo = iter(range(count)) if count is not None else None
-
-        async def worker() -> None:
-            while True:
-                if todo is not None and next(todo, None) is None:
-                    return
-                if seconds is not None and time.perf_counter() - started >= seconds:
-                    return
-                status, body = await c.post()
-                assert status == 200, body[:500]
-                out = json.loads(body)
-                states.append(out["recording"])
-                if out["recording_id"]:
-                    ids.append(out["recording_id"])
-
-        await asyncio.gather(*(worker() for _ in range(concurrency)))
-        elapsed = time.perf_counter() - started
-    finally:
-        await c.close()
-    return states, ids, elapsed
-
-
-def alternate(on_base: str, off_base: str, rounds: int, client) -> tuple[list, list, list]:
-    """Open-loop rounds, recording server then the other, ``rounds`` times: latencies of
-    each, and the p50 ratio of each pair of rounds."""
-    lat_on: list[float] = []
-    lat_off: list[float] = []
-    ratios: list[float] = []
-    for _ in range(rounds):
-        on_round = asyncio.run(open_loop(on_base, RATE, ROUND_SECONDS, client))
-        wait_drained(on_base)
-        off_round = asyncio.run(open_loop(off_base, RATE, ROUND_SECONDS, client))
-        ratios.append(statistics.median(on_round) / statistics.median(off_round))
-        lat_on += on_round
-        lat_off += off_round
-    return lat_on, lat_off, ratios
-
-
 def pct(values: list[float], q: float) -> float:
     return statistics.quantiles(values, n=100, method="inclusive")[int(q) - 1]
 
 
-def main() -> None:
-    sys.path.insert(0, str(ROOT))
-    tmp = Path(tempfile.mkdtemp(prefix="bench-recording-"))
-    on, on_base = start_server(True, tmp / "on")
-    off, off_base = start_server(False, tmp / "off")
+def saturation(wrk_bin: str, tmp: Path) -> tuple[list[str], dict]:
+    """Parts 1 and 2 on the embedded store; Markdown rows and the figures."""
+    rows, figures = [], {}
+    for endpoint, body in (("cycle-time", CYCLE), ("plan", PLAN)):
+        result = {}
+        for recording in (True, False):
+            service = Service(
+                ASRS_RECORDINGS_DIR=str(tmp / f"{endpoint}-{recording}"),
+                ASRS_RECORDING_ENABLED=str(recording).lower(),
+                ASRS_WORKERS=str(WORKERS),
+            )
+            try:
+                wrk(wrk_bin, service.base, endpoint, body, 8, 2, tmp)  # warm-up
+                if recording:
+                    wait_drained(service.base)
+                dropped0 = metric(service.base, "asrs_recordings_dropped_total")
+                run = wrk(wrk_bin, service.base, endpoint, body, CONNECTIONS,
+                          SATURATION_SECONDS, tmp)  # fmt: skip
+                run["dropped"] = metric(service.base, "asrs_recordings_dropped_total") - dropped0
+                if recording:
+                    pids = service.render_workers()
+                    backlog = metric(service.base, "asrs_recording_backlog")
+                    written0 = metric(service.base, "asrs_recordings_written_total")
+                    cpu0 = cpu_seconds(pids)
+                    run["drain"] = wait_drained(service.base)
+                    drawn = metric(service.base, "asrs_recordings_written_total") - written0
+                    run["backlog"] = backlog
+                    run["renders"] = drawn / run["drain"] if run["drain"] else float("nan")
+                    run["render_ms"] = (cpu_seconds(pids) - cpu0) / max(drawn, 1) * 1e3
+                    run["workers"] = len(pids)
+                result[recording] = run
+            finally:
+                service.stop()
+        on, off = result[True], result[False]
+        ratio = on["rps"] / off["rps"]
+        figures[endpoint] = (ratio, on)
+        rows.append(
+            f"| `POST /{endpoint}`, {CONNECTIONS} connections, {SATURATION_SECONDS} s, "
+            f"{WORKERS} workers | {on['rps']:.0f} req/s (p50 {on['p50']:.1f} ms, p99 "
+            f"{on['p99']:.1f} ms) | {off['rps']:.0f} req/s (p50 {off['p50']:.1f} ms, p99 "
+            f"{off['p99']:.1f} ms) | **{ratio:.2f}** | ≥ {TARGETS['saturation']} |"
+        )
+        rows.append(
+            f"| then: backlog {on['backlog']:.0f} rows, drawn by {on['workers']} render workers "
+            f"in {on['drain']:.1f} s with the service idle | **{on['renders']:.0f} renders/s** "
+            f"({on['renders'] / max(on['workers'], 1):.0f} per worker), "
+            f"**{on['render_ms']:.2f} ms of CPU per render** | dropped: on {on['dropped']:.0f}, "
+            f"non-2xx: on {on['errors']:.0f}, off {off['errors']:.0f} | | |"
+        )
+    return rows, figures
+
+
+def latency(tmp: Path) -> dict:
+    """Part 3: alternating open-loop rounds on two services (recording on and off)."""
+    on = Service(ASRS_RECORDINGS_DIR=str(tmp / "lat-on"), ASRS_WORKERS=str(WORKERS))
+    off = Service(ASRS_RECORDINGS_DIR=str(tmp / "lat-off"), ASRS_WORKERS=str(WORKERS),
+                  ASRS_RECORDING_ENABLED="false")  # fmt: skip
+    lat_on: list[float] = []
+    lat_off: list[float] = []
+    ratios: list[float] = []
     try:
-        for base in (on_base, off_base):  # warm-up: imports, blueprints, connection pools
-            asyncio.run(closed_loop(base, 4, count=200))
-        wait_drained(on_base)
-
-        # 1. latency, alternating rounds (round_ratios: the noise, in view)
-        lat_on, lat_off, round_ratios = alternate(on_base, off_base, ROUNDS, RawClient)
-        p50_on, p50_off = statistics.median(lat_on), statistics.median(lat_off)
-        p90_on, p90_off = pct(lat_on, 90), pct(lat_off, 90)
-        hx_on, hx_off, hx_ratios = alternate(on_base, off_base, HTTPX_ROUNDS, HttpxClient)
-        hx50_on, hx50_off = statistics.median(hx_on), statistics.median(hx_off)
-
-        # 2. sustained: offered rates; the writers keep up when written/s ~ rate
-        steps = []
-        for rate in STEPS:
-            wait_drained(on_base)
-            w0 = metric(on_base, "asrs_recordings_written_total")
-            t0 = time.perf_counter()
-            asyncio.run(open_loop(on_base, rate, STEP_SECONDS))
-            elapsed = time.perf_counter() - t0
-            written = metric(on_base, "asrs_recordings_written_total") - w0
-            backlog = metric(on_base, "asrs_recording_backlog")
-            steps.append((rate, written / elapsed, backlog, int(rate * STEP_SECONDS)))
-        kept_up = [r for r, _, backlog, n in steps if backlog <= 0.05 * n]
-        sustained = max(kept_up) if kept_up else 0.0
-        wait_drained(on_base)
-        w0 = metric(on_base, "asrs_recordings_written_total")
-        states_on, _, el_on = asyncio.run(
-            closed_loop(on_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
-        )
-        w1 = metric(on_base, "asrs_recordings_written_total")
-        backlog_end = metric(on_base, "asrs_recording_backlog")
-        written_rate = (w1 - w0) / el_on
-        http_on = len(states_on) / el_on
-        drain_sustain = wait_drained(on_base)
-        drain_rate = backlog_end / drain_sustain if drain_sustain > 0 else float("nan")
-        states_off, _, el_off = asyncio.run(
-            closed_loop(off_base, CONCURRENCY, seconds=SUSTAIN_SECONDS)
-        )
-        http_off = len(states_off) / el_off
-
-        # 3. burst
-        dropped0 = metric(on_base, "asrs_recordings_dropped_total")
-        failed0 = metric(on_base, "asrs_recordings_failed_total")
-        states, ids, el_burst = asyncio.run(closed_loop(on_base, 32, count=BURST))
-        backlog_burst = metric(on_base, "asrs_recording_backlog")
-        drain = wait_drained(on_base)
-        dropped = metric(on_base, "asrs_recordings_dropped_total") - dropped0
-        failed = metric(on_base, "asrs_recordings_failed_total") - failed0
-        from rerun.chunk import RrdReader
-
-        complete = 0
-        for rid in ids:
-            (path,) = (tmp / "on").glob(f"*/{rid}.rrd")
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                RrdReader(path).recordings()
-            complete += not any("no footer" in str(w.message) for w in caught)
+        for service in (on, off):
+            asyncio.run(open_loop(service.base, RATE, 2.0))  # warm-up
+        wait_drained(on.base)
+        for _ in range(ROUNDS):
+            a = asyncio.run(open_loop(on.base, RATE, ROUND_SECONDS))
+            b = asyncio.run(open_loop(off.base, RATE, ROUND_SECONDS))
+            ratios.append(statistics.median(a) / statistics.median(b))
+            lat_on += a
+            lat_off += b
+        backlog = metric(on.base, "asrs_recording_backlog")
     finally:
-        for proc in (on, off):
-            proc.terminate()
-            proc.wait(60)
+        on.stop()
+        off.stop()
+    return {
+        "p50": (statistics.median(lat_on), statistics.median(lat_off)),
+        "p90": (pct(lat_on, 90), pct(lat_off, 90)),
+        "rounds": ratios,
+        "count": (len(lat_on), len(lat_off)),
+        "backlog": backlog,
+    }
 
-    ratio = p50_on / p50_off
-    added = (p50_on - p50_off) * 1e3
-    kept = states.count("kept")
-    print("## Recording: overhead on the request path, writer throughput, burst\n")
+
+async def _both(runs):
+    return await asyncio.gather(*(asyncio.to_thread(*r) for r in runs))
+
+
+def postgres(wrk_bin: str, tmp: Path) -> list[str]:
+    """Part 4: two replicas on one PostgreSQL database, wrk on both at once."""
+    from tests.pg import PostgresCluster
+
+    cluster = PostgresCluster()
+    cluster.start()
+    rows = []
+    try:
+        for endpoint, body in (("cycle-time", CYCLE), ("plan", PLAN)):
+            result = {}
+            for recording in (True, False):
+                cluster.reset()
+                env = {"ASRS_DATABASE_URL": cluster.url, "ASRS_RENDER_WORKERS": "1",
+                       "ASRS_RECORDING_ENABLED": str(recording).lower()}  # fmt: skip
+                replicas = [Service(ASRS_RECORDINGS_DIR=str(tmp / f"pg-{k}"), **env)
+                            for k in range(2)]  # fmt: skip
+                try:
+                    for r in replicas:
+                        wrk(wrk_bin, r.base, endpoint, body, 4, 2, tmp)
+                    if recording:
+                        wait_drained(replicas[0].base)
+                    runs = [(wrk, wrk_bin, r.base, endpoint, body, CONNECTIONS // 2,
+                             SATURATION_SECONDS, tmp) for r in replicas]  # fmt: skip
+                    both = asyncio.run(_both(runs))
+                    run = {"rps": sum(b["rps"] for b in both),
+                           "errors": sum(b["errors"] for b in both)}  # fmt: skip
+                    if recording:
+                        run["dropped"] = metric(replicas[0].base, "asrs_recordings_dropped_total")
+                        run["backlog"] = metric(replicas[0].base, "asrs_recording_backlog")
+                        run["drain"] = wait_drained(replicas[0].base)
+                    result[recording] = run
+                finally:
+                    for r in replicas:
+                        r.stop()
+            on, off = result[True], result[False]
+            rows.append(
+                f"| `POST /{endpoint}`, 2 replicas × {CONNECTIONS // 2} connections, "
+                f"{SATURATION_SECONDS} s | {on['rps']:.0f} req/s | {off['rps']:.0f} req/s | "
+                f"**{on['rps'] / off['rps']:.2f}** | backlog {on['backlog']:.0f} drawn in "
+                f"{on['drain']:.1f} s by 2 render workers ("
+                f"{on['backlog'] / max(on['drain'], 1e-9):.0f} /s); dropped {on['dropped']:.0f}, "
+                f"non-2xx {on['errors']:.0f} / {off['errors']:.0f} |"
+            )
+    finally:
+        cluster.remove()
+    return rows
+
+
+def main() -> None:
+    wrk_bin = ensure_wrk()
+    tmp = Path(tempfile.mkdtemp(prefix="bench-recording-"))
+    try:
+        sat_rows, figures = saturation(wrk_bin, tmp)
+        lat = latency(tmp)
+        pg_rows = postgres(wrk_bin, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print("## Recording: saturation, render throughput, latency, replicas on PostgreSQL\n")
     print(
-        "Two uvicorn servers (1 worker each), identical but for `ASRS_RECORDING_ENABLED`, on "
-        "loopback, the recording one with its default 2 writer processes "
-        "(`ASRS_RECORDING_WRITERS`); `POST /plan` with 2 axes and 101 samples. The load "
-        "generator, in the same machine, is a minimal keep-alive HTTP/1.1 client on asyncio "
-        "streams (like wrk: pre-encoded requests), so that its own CPU and latency take as "
-        "little as possible from the comparison; an httpx client's view is the third row. "
-        "Machine noise: the figures that matter are the ratios, measured side by side in this "
-        "run (the load generator shares the 2 cores).\n"
+        "`python -m service.serve` (what `make serve` runs) on loopback, recording on vs off, "
+        "the embedded store (SQLite) unless said; load by wrk (2 threads), on the same 2 cores. "
+        "The render workers run at a lower priority than the requests: under saturation the "
+        "rows wait in the store and are drawn once the load stops.\n"
     )
     print("| measure | recording on | recording off | ratio on/off | target |")
     print("|---|---|---|---|---|")
+    for row in sat_rows:
+        print(row)
+    (p50_on, p50_off), (p90_on, p90_off) = lat["p50"], lat["p90"]
+    rounds = lat["rounds"]
     print(
-        f"| p50 latency at {RATE:.0f} req/s open loop ({len(lat_on)} + {len(lat_off)} requests, "
-        f"{ROUNDS} alternating rounds) | {p50_on * 1e3:.2f} ms | {p50_off * 1e3:.2f} ms "
-        f"| **{ratio:.2f}** ({added:+.2f} ms) | ≤ {TARGET_RATIO:.2f} |"
+        f"| p50 latency of `POST /plan` at {RATE:.0f} req/s open loop ({lat['count'][0]} + "
+        f"{lat['count'][1]} requests, {ROUNDS} alternating rounds; rounds {min(rounds):.2f} to "
+        f"{max(rounds):.2f}) | {p50_on * 1e3:.2f} ms | {p50_off * 1e3:.2f} ms | "
+        f"**{p50_on / p50_off:.2f}** ({(p50_on - p50_off) * 1e3:+.2f} ms) | ≤ {TARGETS['p50']} |"
     )
     print(
-        f"| p50 ratio of each round alone (min, median, max) | | "
-        f"| {min(round_ratios):.2f}, {statistics.median(round_ratios):.2f}, "
-        f"{max(round_ratios):.2f} | |"
-    )
-    print(
-        f"| p90 latency, same runs | {p90_on * 1e3:.2f} ms | {p90_off * 1e3:.2f} ms "
-        f"| {p90_on / p90_off:.2f} | |"
-    )
-    print(
-        f"| p50 latency with an httpx async client as the load generator ({len(hx_on)} + "
-        f"{len(hx_off)} requests, {HTTPX_ROUNDS} alternating rounds; rounds "
-        f"{min(hx_ratios):.2f} to {max(hx_ratios):.2f}) | {hx50_on * 1e3:.2f} ms "
-        f"| {hx50_off * 1e3:.2f} ms | {hx50_on / hx50_off:.2f} | |"
-    )
-    print(
-        f"| HTTP throughput at full speed, {CONCURRENCY} concurrent, {SUSTAIN_SECONDS:.0f} s "
-        f"| {http_on:.0f} req/s | {http_off:.0f} req/s | {http_on / http_off:.2f} | |"
-    )
-    print(
-        f"| sustained recordings per second (highest offered rate the writers kept up with, "
-        f"of {', '.join(f'{r:.0f}' for r in STEPS)} req/s) | **{sustained:.0f} /s** | | "
-        f"| ≥ {TARGET_RATE:.0f} /s |"
+        f"| p90 latency, same runs (backlog at the end: {lat['backlog']:.0f}) | "
+        f"{p90_on * 1e3:.2f} ms | {p90_off * 1e3:.2f} ms | {p90_on / p90_off:.2f} | |"
     )
     print()
-    print("Offered rate steps (recording server, open loop, each after an empty backlog):\n")
-    print("| offered [req/s] | recordings written [/s] | backlog at the end of the step |")
-    print("|---|---|---|")
-    for rate, written, backlog, n in steps:
-        print(f"| {rate:.0f} | {written:.0f} | {backlog:.0f} of {n} |")
+    print("Two replicas on one PostgreSQL 15 database (one uvicorn worker and one render worker "
+          "each; a throwaway server on the same machine, fsync on):\n")  # fmt: skip
+    print("| measure | recording on | recording off | ratio on/off | then |")
+    print("|---|---|---|---|---|")
+    for row in pg_rows:
+        print(row)
     print()
+    plan_renders = figures["plan"][1]
     print(
-        f"At full HTTP speed the writers wrote {written_rate:.0f} recordings/s while the server "
-        f"answered {http_on:.0f} req/s (they share 2 cores with the load generator); the "
-        f"{backlog_end:.0f} entries left (spooled, durable) drained in {drain_sustain:.1f} s "
-        f"({drain_rate:.0f} /s with the HTTP side idle).\n"
-    )
-    print(
-        f"Burst of {BURST} requests at full speed (32 concurrent): answered in {el_burst:.1f} s "
-        f"({BURST / el_burst:.0f} req/s); {kept} kept, {dropped:.0f} dropped, {failed:.0f} failed; "
-        f"backlog at the last response {backlog_burst:.0f}, drained {drain:.1f} s later; "
-        f"{complete} of {len(ids)} acknowledged recordings read back complete (footer found), "
-        f"**{len(ids) - complete} lost**.\n"
+        f"Targets: saturation ratio ≥ {TARGETS['saturation']} (cycle-time "
+        f"{figures['cycle-time'][0]:.2f}, plan {figures['plan'][0]:.2f}); ≥ "
+        f"{TARGETS['renders']:.0f} renders/s idle (plan {plan_renders['renders']:.0f}); render "
+        f"cost of a /plan-101 ≤ {TARGETS['render_ms']} ms CPU ({plan_renders['render_ms']:.2f} "
+        f"ms); p50 on/off ≤ {TARGETS['p50']} ({p50_on / p50_off:.2f}).\n"
     )
 
 

@@ -60,6 +60,7 @@ class Recorder:
         self._stop = threading.Event()
         self._maintenance: threading.Thread | None = None
         self._last_retention = 0.0
+        self._next_refresh = 0.0
         self._metrics_dir: str | None = None
         self._on_demand: concurrent.futures.ThreadPoolExecutor | None = None
         self._on_demand_worker: Any = None
@@ -101,7 +102,7 @@ class Recorder:
 
     def _open(self) -> None:
         try:
-            self.store = open_store(self.settings)
+            self.store = open_store(self.settings, request_path=True)
         except StoreError as exc:
             self._set_fault(f"cannot open the store: {exc}")
         else:
@@ -265,7 +266,14 @@ class Recorder:
                 return
             log.info("the store is writable again: recordings are kept")
             self.fault = None
-        self._refresh()
+        if time.monotonic() >= self._next_refresh:
+            started = time.monotonic()
+            self._refresh()
+            # a backlog of 10^5 rows takes tens of milliseconds to count: at most 2 % of a core
+            self._next_refresh = started + max(
+                MAINTENANCE_PERIOD, 50 * (time.monotonic() - started)
+            )
+        self.store.checkpoint()
         if time.monotonic() - self._last_retention >= RETENTION_PERIOD:
             self._last_retention = time.monotonic()
             self.retention()

@@ -7,6 +7,10 @@ inside the transaction that marks its row kept, so a file at its final name is a
 It is not fsynced: the row is the durable record and the file is derived from it; a file lost
 to a power loss is drawn again when it is fetched.
 
+The request path commits without checkpointing (a checkpoint flushes the database file to the
+disk: a millisecond or more, every few hundred commits); the service's maintenance thread
+checkpoints each second instead, and render workers as SQLite does by default.
+
 Durability: in WAL mode a committed transaction survives a SIGKILL of the process at any
 ``synchronous`` level; ``NORMAL`` (the default) does not flush the log at each commit, so a
 power loss or an OS crash may take the last commits; ``FULL`` flushes it at each commit
@@ -42,12 +46,15 @@ STALE_TEMPORARY_SECONDS = 600
 class SqliteStore(Store):
     """Rows in ``recordings.db``, rendered files in day folders beside it."""
 
-    def __init__(self, root: Path, synchronous: str = "NORMAL") -> None:
+    def __init__(
+        self, root: Path, synchronous: str = "NORMAL", autocheckpoint: bool = True
+    ) -> None:
         self.root = Path(root)
         self.path = self.root / DATABASE_FILE
         self.url = f"sqlite:{self.path}"
         self.synchronous = synchronous
         self.blocking = synchronous != "NORMAL"
+        self.autocheckpoint = autocheckpoint
         self._local = threading.local()
         self._connections: list[sqlite3.Connection] = []
         self._lock = threading.Lock()
@@ -67,6 +74,8 @@ class SqliteStore(Store):
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute(f"PRAGMA synchronous = {self.synchronous}")
             conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+            if not self.autocheckpoint:
+                conn.execute("PRAGMA wal_autocheckpoint = 0")
             self._local.conn = conn
             with self._lock:
                 self._connections.append(conn)
@@ -106,6 +115,13 @@ class SqliteStore(Store):
                     self._connections.remove(conn)
             with contextlib.suppress(sqlite3.Error):
                 conn.close()
+
+    def checkpoint(self) -> None:
+        """Copy the write-ahead log into the database (passive: it waits for nobody)."""
+        try:
+            self._connect().execute("PRAGMA wal_checkpoint(PASSIVE)")
+        except sqlite3.Error as exc:
+            raise StoreError(f"{self.path}: {exc}") from exc
 
     def close(self) -> None:
         with self._lock:

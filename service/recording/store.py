@@ -51,7 +51,9 @@ SCHEMA = (
         error TEXT
     )""",
     "CREATE INDEX IF NOT EXISTS recordings_by_time ON recordings (created_ns, id)",
-    "CREATE INDEX IF NOT EXISTS recordings_pending ON recordings (created_ns)"
+    # the claim's order and the backlog's size, read from the index alone (not the rows: they
+    # hold the bodies)
+    "CREATE INDEX IF NOT EXISTS recordings_pending ON recordings (state, created_ns, body_bytes)"
     " WHERE state = 'pending'",
     """CREATE TABLE IF NOT EXISTS render_workers (
         owner TEXT PRIMARY KEY,
@@ -164,6 +166,9 @@ class Store:
 
     def close(self) -> None:
         """Release connections."""
+
+    def checkpoint(self) -> None:
+        """Move committed work to its final place, where the database needs it (SQLite)."""
 
     # -- schema -------------------------------------------------------------------------------
 
@@ -417,12 +422,18 @@ def _bytes(value: Any) -> Any:
     return bytes(value) if isinstance(value, memoryview) else value
 
 
-def open_store(settings: Any) -> Store:
-    """The store the settings name: PostgreSQL for ``database_url``, else SQLite."""
+def open_store(settings: Any, request_path: bool = False) -> Store:
+    """The store the settings name: PostgreSQL for ``database_url``, else SQLite.
+
+    ``request_path``: the serving process's store, which leaves SQLite's checkpoints to its
+    maintenance thread (see :mod:`service.recording.sqlite`).
+    """
     if settings.database_url:
         from service.recording.postgres import PostgresStore
 
         return PostgresStore(settings.database_url)
     from service.recording.sqlite import SqliteStore
 
-    return SqliteStore(Path(settings.recordings_dir), settings.sqlite_synchronous)
+    return SqliteStore(
+        Path(settings.recordings_dir), settings.sqlite_synchronous, autocheckpoint=not request_path
+    )

@@ -1,0 +1,38 @@
+"""The recordings' colours (RGB, 0-255), one place for every drawing."""
+
+from __future__ import annotations
+
+A = (66, 133, 244)  # /distance body a, /simulate's moving body
+B = (251, 140, 0)  # /distance body b, the nearest obstacle, pushed obstacles where they ended
+OBSTACLE = (150, 150, 150)
+PUSHABLE_START = (120, 170, 120)
+WITNESSES = ((220, 30, 30), (30, 170, 60))  # on a, on b
+SEGMENT = (230, 200, 0)  # the closest-point segment, /simulate's path
+NORMAL = (200, 0, 200)  # penetration and contact normals
+CONTACT = (220, 30, 30)
+LIGHT = (230, 230, 230)  # labelled marks: I/O, ends of a path, start and goal
+PATH = (170, 170, 170)
+NOW = (255, 60, 60)  # what moves along t: the point in axis space, the /cycle-time crane
+FEM = (230, 60, 150)
+RACK_FACE = (70, 74, 86, 255)
+RACK_EDGE = (90, 90, 100)
+RACK = (110, 120, 140)  # the warehouse's uprights and beams
+CRANE = {"mast": (200, 200, 60), "carriage": (230, 140, 40), "fork": (230, 70, 70),
+         "camera": (80, 200, 255)}  # fmt: skip
+CRANE_OTHER = (200, 200, 200)
+
+_AXES = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+)  # fmt: skip
+
+
+def axis(i: int) -> tuple[int, int, int]:
+    """The colour of axis (or job) ``i``: a 10-colour cycle."""
+    return _AXES[i % len(_AXES)]
+
+
+def ramp(j: int, count: int) -> tuple[int, int, int]:
+    """Blue (first) to yellow (last): the compare_n family in the order asked."""
+    f = j / max(count - 1, 1)
+    return (int(40 + 215 * f), int(90 + 130 * f), int(230 - 200 * f))

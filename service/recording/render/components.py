@@ -70,9 +70,13 @@ def strings(values: Sequence[str]) -> pa.Array:
 
 def colors(values: Sequence[Color]) -> pa.Array:
     """RGB or RGBA (0-255) per instance, packed as Rerun's ``0xRRGGBBAA`` uint32."""
-    c = np.asarray(values, dtype=np.uint32).reshape(len(values), -1)
-    alpha = c[:, 3] if c.shape[1] == 4 else np.uint32(255)
-    packed = c[:, 0] << 24 | c[:, 1] << 16 | c[:, 2] << 8 | alpha
+    return _colors(tuple(tuple(v) for v in values))
+
+
+@functools.lru_cache(maxsize=256)
+def _colors(values: tuple[Color, ...]) -> pa.Array:
+    # a few palettes recur in every recording: their arrays are built once (they are immutable)
+    packed = [r << 24 | g << 16 | b << 8 | (rest[0] if rest else 255) for r, g, b, *rest in values]
     return pa.array(packed, type=pa.uint32())
 
 
@@ -123,8 +127,7 @@ def points3d(
         positions=None if positions is None else vec3(positions),
         radii=None if radii is None else floats(radii),
         colors=None if point_colors is None else colors(point_colors),
-        labels=None if labels is None else strings(labels),
-        show_labels=None if show_labels is None else pa.array([bool(show_labels)]),
+        **_labels(labels, show_labels),
     )
 
 
@@ -138,8 +141,22 @@ def line_strips3d(lines: Sequence[Any], *, radii=None, line_colors=None, labels=
     )
 
 
+def _labels(labels: Sequence[str] | None, show: bool | None) -> dict[str, pa.Array | None]:
+    return {
+        "labels": None if labels is None else strings(labels),
+        "show_labels": None if show is None else pa.array(np.array([bool(show)])),
+    }
+
+
 def boxes3d(
-    half_sizes: Any, *, centers=None, quats_xyzw=None, box_colors=None, solid=False
+    half_sizes: Any,
+    *,
+    centers=None,
+    quats_xyzw=None,
+    box_colors=None,
+    solid=False,
+    labels=None,
+    show_labels=None,
 ) -> Components:
     return _components(
         rr.Boxes3D,
@@ -148,10 +165,13 @@ def boxes3d(
         quaternions=None if quats_xyzw is None else quaternions(quats_xyzw),
         colors=None if box_colors is None else colors(box_colors),
         fill_mode=pa.array([SOLID], type=pa.uint8()) if solid else None,
+        **_labels(labels, show_labels),
     )
 
 
-def ellipsoids3d(half_sizes: Any, centers: Any, quats_xyzw: Any, color: Color) -> Components:
+def ellipsoids3d(
+    half_sizes: Any, centers: Any, quats_xyzw: Any, color: Color, labels=None, show_labels=None
+) -> Components:
     return _components(
         rr.Ellipsoids3D,
         half_sizes=vec3(half_sizes),
@@ -159,10 +179,13 @@ def ellipsoids3d(half_sizes: Any, centers: Any, quats_xyzw: Any, color: Color) -
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
+        **_labels(labels, show_labels),
     )
 
 
-def capsules3d(lengths, radii, translations, quats_xyzw, color: Color) -> Components:
+def capsules3d(
+    lengths, radii, translations, quats_xyzw, color: Color, labels=None, show_labels=None
+) -> Components:
     return _components(
         rr.Capsules3D,
         lengths=floats(lengths),
@@ -171,10 +194,13 @@ def capsules3d(lengths, radii, translations, quats_xyzw, color: Color) -> Compon
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
+        **_labels(labels, show_labels),
     )
 
 
-def cylinders3d(lengths, radii, centers, quats_xyzw, color: Color) -> Components:
+def cylinders3d(
+    lengths, radii, centers, quats_xyzw, color: Color, labels=None, show_labels=None
+) -> Components:
     return _components(
         rr.Cylinders3D,
         lengths=floats(lengths),
@@ -183,6 +209,7 @@ def cylinders3d(lengths, radii, centers, quats_xyzw, color: Color) -> Components
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
+        **_labels(labels, show_labels),
     )
 
 
@@ -216,9 +243,34 @@ def transform3d(translation: Any, scale: float | None = None) -> Components:
 
 
 def bar_chart(values: Any) -> Components:
-    """``rr.BarChart`` (a tensor: built by Rerun, it is logged once per recording at most)."""
-    batches = rr.BarChart(np.asarray(values, dtype=np.float64)).as_component_batches()
-    return {b.component_descriptor(): b.as_arrow_array() for b in batches}
+    """``rr.BarChart`` of float64 ``values``: a 1-D tensor (shape, no names, an F64 buffer)."""
+    v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+    descriptor, tensor, empty = _tensor()
+    shape = pa.ListArray.from_arrays(
+        pa.array([0, 1], pa.int32()), pa.array([len(v)], pa.uint64()), type=tensor.field(0).type
+    )
+    union = tensor.field("buffer").type
+    f64 = [f.name for f in union].index("F64")
+    children = list(empty)
+    children[f64] = pa.ListArray.from_arrays(
+        pa.array([0, len(v)], pa.int32()), pa.array(v), type=union.field(f64).type
+    )
+    buffers = [None, pa.py_buffer(np.array([union.type_codes[f64]], dtype=np.int8))]
+    buffers.append(pa.py_buffer(np.zeros(1, dtype=np.int32)))  # dense: offset 0 in F64
+    buffer = pa.Array.from_buffers(union, 1, buffers, children=children)
+    names = pa.nulls(1, tensor.field("names").type)
+    return {descriptor: pa.StructArray.from_arrays([shape, names, buffer], fields=list(tensor))}
+
+
+@functools.cache
+def _tensor() -> tuple[Any, pa.DataType, tuple[pa.Array, ...]]:
+    """``BarChart:values``: its descriptor, Rerun's tensor type, and an empty array of each of
+    its buffer's union members. From one conversion by rerun-sdk: its per-call conversion
+    (~0.35 ms) looks for optional array libraries every time."""
+    (batch,) = rr.BarChart(np.zeros(1)).as_component_batches()
+    tensor = batch.as_arrow_array().type
+    empty = tuple(pa.array([], type=f.type) for f in tensor.field("buffer").type)
+    return batch.component_descriptor(), tensor, empty
 
 
 # ============================================================================ columns

@@ -8,6 +8,8 @@ structure and its direct kinematics (``Warehouse.crane_parts``) are core's.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from core.asrs.warehouse import Warehouse
@@ -26,27 +28,41 @@ def draw_crane(rec: Recording, warehouse: Warehouse, t: np.ndarray, position: np
     centres are affine in the axis positions, so four evaluations of the kinematics give them
     at every instant.
     """
-    parts = warehouse.structure()
+    rack, parts, base, dx, dz, dy = _warehouse(warehouse)
     rec.static("/", c.view_coordinates_z_up())
-    rec.static(
-        "warehouse/rack",
-        c.boxes3d(
-            [p.half_extents for p in parts],
-            centers=[p.center for p in parts],
-            box_colors=[palette.RACK],
-        ),
-    )
+    rec.static("warehouse/rack", rack)
     k = position.shape[1]
     pick = np.unique(np.linspace(0, k - 1, min(k, CRANE_FRAMES)).round().astype(int))
     x, z, y = position[0, pick], position[1, pick], position[2, pick]
+    for i, (path, box) in enumerate(parts):
+        rec.static(path, box)
+        centers = base[i] + np.outer(x, dx[i]) + np.outer(z, dz[i]) + np.outer(y, dy[i])
+        rec.columns(path, t[pick], c.translation_column(centers))
+
+
+@functools.lru_cache(maxsize=8)
+def _warehouse(warehouse: Warehouse) -> tuple:
+    """What a warehouse's recordings share: the rack's boxes, each crane part's path and box,
+    and the parts' centres at rest and per unit of travel, lift and fork [m] (one set per
+    warehouse: the structure is ~200 parts built in Python)."""
+    structure = warehouse.structure()
+    rack = c.boxes3d(
+        [p.half_extents for p in structure],
+        centers=[p.center for p in structure],
+        box_colors=[palette.RACK],
+    )
     rest = warehouse.crane_parts(0.0, 0.0, 0.0)
+    parts = [
+        (
+            f"warehouse/crane/{p.name}",
+            c.boxes3d(
+                [p.half_extents], box_colors=[palette.CRANE.get(p.name, palette.CRANE_OTHER)]
+            ),
+        )
+        for p in rest
+    ]
     base = np.array([p.center for p in rest])
     dx = np.array([p.center for p in warehouse.crane_parts(1.0, 0.0, 0.0)]) - base
     dz = np.array([p.center for p in warehouse.crane_parts(0.0, 1.0, 0.0)]) - base
     dy = np.array([p.center for p in warehouse.crane_parts(0.0, 0.0, 1.0)]) - base
-    for i, part in enumerate(rest):
-        path = f"warehouse/crane/{part.name}"
-        color = palette.CRANE.get(part.name, palette.CRANE_OTHER)
-        rec.static(path, c.boxes3d([part.half_extents], box_colors=[color]))
-        centers = base[i] + np.outer(x, dx[i]) + np.outer(z, dz[i]) + np.outer(y, dy[i])
-        rec.columns(path, t[pick], c.translation_column(centers))
+    return rack, parts, base, dx, dz, dy

@@ -146,18 +146,25 @@ def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle], siz
     rec.columns("crane/events", np.asarray(ev_t), c.text_log_column(ev_text))
 
 
-def _axis_motion(start: float, delta: float, axis: AxisTravel, t: np.ndarray) -> np.ndarray:
-    """[m] one crane axis on its time-optimal rest-to-rest profile (the /plan profile, n*)."""
-    if delta == 0.0:
-        return np.full_like(t, start)
+def _axis_motion(
+    start: np.ndarray, delta: np.ndarray, axis: AxisTravel, t: np.ndarray
+) -> np.ndarray:
+    """[m] one crane axis on its time-optimal rest-to-rest profile (the /plan profile, n*).
+
+    Leg ``i`` moves by ``delta[i]`` from ``start[i]``, sampled at its own times ``t[i]``
+    (shape (legs, k), [s] from the start of the leg): one evaluation for all legs.
+    """
     if axis.constant_velocity:
-        return start + math.copysign(1.0, delta) * np.minimum(axis.max_velocity * t, abs(delta))
+        travelled = np.minimum(axis.max_velocity * t, np.abs(delta)[:, None])
+        return start[:, None] + np.sign(delta)[:, None] * travelled
     n, tf = trapezoid.time_optimal(
         trapezoid.velocity_terms(delta, axis.max_velocity),
         trapezoid.acceleration_terms(delta, axis.max_acceleration),
     )
-    position, _, _ = trapezoid.evaluate([start], [start + delta], [float(tf)], [float(n)], t)
-    return position[0]
+    legs, k = t.shape
+    # every leg at every leg's times, then each leg at its own (the diagonal blocks)
+    position, _, _ = trapezoid.evaluate(start, start + delta, tf, n, t.reshape(-1))
+    return position.reshape(legs, legs, k)[np.arange(legs), np.arange(legs)]
 
 
 def _schedule(cycles: list[Cycle], tlu: float) -> list[tuple[str, str, Point, Point]]:
@@ -194,35 +201,41 @@ def _crane_motion(
     ``core.asrs.cycle_time``), each handling ``tlu`` [s].
     """
     steps = _schedule(cycles, tlu)
-    legs = sum(1 for s in steps if s[0] == "leg")
-    per_leg = int(min(32, max(2, CRANE_SAMPLES // max(legs, 1))))
-    start = cycles[0][1][0] if cycles else (0.0, 0.0)
-    times, xs, zs = [0.0], [float(start[0])], [float(start[1])]
+    legs = [(p, q) for kind, _, p, q in steps if kind == "leg"]
+    per_leg = int(min(32, max(2, CRANE_SAMPLES // max(len(legs), 1))))
+    start = np.array([p for p, _ in legs], dtype=np.float64).reshape(-1, 2)
+    delta = np.array([q for _, q in legs], dtype=np.float64).reshape(-1, 2) - start
+    durations = np.maximum(x_axis.time(delta[:, 0]), z_axis.time(delta[:, 1]))
+    local = durations[:, None] * np.linspace(0.0, 1.0, per_leg)[1:]  # [s] in each leg
+    xs = _axis_motion(start[:, 0], delta[:, 0], x_axis, local)
+    zs = _axis_motion(start[:, 1], delta[:, 1], z_axis, local)
+    first = cycles[0][1][0] if cycles else (0.0, 0.0)
+    times, x, z = [np.zeros(1)], [np.array([first[0]])], [np.array([first[1]])]
     ev_t: list[float] = []
     ev_text: list[str] = []
-    now = 0.0
+    now, leg = 0.0, 0
     for kind, what, p, q in steps:
         ev_t.append(now)
         if kind == "wait":
             ev_text.append(f"{what} ({g(tlu, 4)} s)")
             now += tlu
-            times.append(now)
-            xs.append(p[0])
-            zs.append(p[1])
+            times.append(np.array([now]))
+            x.append(np.array([p[0]]))
+            z.append(np.array([p[1]]))
             continue
-        duration = float(max(x_axis.time(q[0] - p[0]), z_axis.time(q[1] - p[1])))
+        duration = float(durations[leg])
         ev_text.append(
             f"{what} ({g(p[0], 4)}, {g(p[1], 4)}) → ({g(q[0], 4)}, {g(q[1], 4)}) m, "
             f"{g(duration, 4)} s"
         )
-        local = np.linspace(0.0, duration, per_leg)[1:]
-        times.extend(now + local)
-        xs.extend(_axis_motion(p[0], q[0] - p[0], x_axis, local))
-        zs.extend(_axis_motion(p[1], q[1] - p[1], z_axis, local))
+        times.append(now + local[leg])
+        x.append(xs[leg])
+        z.append(zs[leg])
         now += duration
+        leg += 1
     ev_t.append(now)
     ev_text.append(f"done: {g(now, 6)} s in all")
-    return np.asarray(times), np.asarray(xs, float), np.asarray(zs, float), ev_t, ev_text
+    return np.concatenate(times), np.concatenate(x), np.concatenate(z), ev_t, ev_text
 
 
 def _summary(rec: Recording, out: CycleTimeResponse) -> None:

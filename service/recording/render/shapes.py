@@ -46,8 +46,10 @@ DIRECTIONS = _fibonacci(SUPPORT_DIRECTIONS)
 
 
 def core_bodies(bodies: Sequence[Body], name: str) -> list[geo.Body]:
-    """The core bodies of ``bodies`` (``loc`` ``(name, i)`` in core's errors)."""
-    return [distance_body_to_core(b, (name, i)) for i, b in enumerate(bodies)]
+    """The core bodies of ``bodies`` (``loc`` ``(name, i)`` in core's errors); equal primitive
+    shapes share one core shape, as in the service's own mapping of a scene."""
+    shapes: dict = {}
+    return [distance_body_to_core(b, (name, i), shapes) for i, b in enumerate(bodies)]
 
 
 def scale(bodies: Sequence[geo.Body]) -> float:
@@ -73,17 +75,21 @@ def draw_bodies(
     """Log ``bodies`` under ``path``, all in ``color``; their core bodies.
 
     Entities: ``spheres``, ``boxes``, ``capsules``, ``cylinders`` (batched, one instance per
-    body), ``meshes`` (all mesh bodies in one mesh), ``degenerate`` and ``degenerate_points``
-    (a hull that is a segment or a point), and ``labels`` (a point at each body's position)
-    when any label is not empty.
+    body, each labelled), ``meshes`` (all mesh bodies in one mesh, with ``labels``: a point at
+    each one's position, as a mesh has no labels of its own), ``degenerate`` and
+    ``degenerate_points`` (a hull that is a segment or a point). Empty labels are not shown,
+    nor any when there are more than :data:`MAX_LABELS` bodies.
     """
     posed = core_bodies(bodies, path)
     groups: dict[str | None, list[int]] = {}
     for i, wire in enumerate(bodies):
         groups.setdefault(_primitive(wire), []).append(i)
     rgba = (*color[:3], 255)
+    show = len(bodies) <= MAX_LABELS
     for kind, idx in groups.items():
         sel = [posed[i] for i in idx]
+        texts = [labels[i] for i in idx] if any(labels[i] for i in idx) else None
+        shown = None if texts is None else show
         centres = np.array([b.position for b in sel])
         quats = np.array([b.quat_xyzw for b in sel])
         margin = np.array([b.margin for b in sel])
@@ -91,36 +97,46 @@ def draw_bodies(
         if kind == "sphere":
             radius = np.array([s.radius for s in shapes]) + margin
             half = np.repeat(radius[:, None], 3, axis=1)
-            rec.static(f"{path}/spheres", c.ellipsoids3d(half, centres, quats, rgba))
+            rec.static(f"{path}/spheres", c.ellipsoids3d(half, centres, quats, rgba, texts, shown))
         elif kind == "box":
             half = np.array([s.half_extents for s in shapes])
             rec.static(
                 f"{path}/boxes",
-                c.boxes3d(half, centers=centres, quats_xyzw=quats, box_colors=[rgba], solid=True),
+                c.boxes3d(
+                    half,
+                    centers=centres,
+                    quats_xyzw=quats,
+                    box_colors=[rgba],
+                    solid=True,
+                    labels=texts,
+                    show_labels=shown,
+                ),
             )
         elif kind == "capsule":
             half = np.array([s.half_length for s in shapes])
             axis = np.array([b.world_from_local()[0][:, 2] for b in sel])  # local +z, world
             radii = np.array([s.radius for s in shapes]) + margin
             start = centres - half[:, None] * axis
-            rec.static(f"{path}/capsules", c.capsules3d(2.0 * half, radii, start, quats, rgba))
+            rec.static(
+                f"{path}/capsules",
+                c.capsules3d(2.0 * half, radii, start, quats, rgba, texts, shown),
+            )
         elif kind == "cylinder":
             lengths = [2.0 * s.half_length for s in shapes]
             radii = [s.radius for s in shapes]
-            rec.static(f"{path}/cylinders", c.cylinders3d(lengths, radii, centres, quats, rgba))
+            rec.static(
+                f"{path}/cylinders",
+                c.cylinders3d(lengths, radii, centres, quats, rgba, texts, shown),
+            )
         else:
             _draw_meshes(rec, path, sel, color)
-    if any(labels):
-        rec.static(
-            f"{path}/labels",
-            c.points3d(
-                np.array([b.position for b in posed]),
-                labels=list(labels),
-                show_labels=len(bodies) <= MAX_LABELS,
-                radii=[0.0],
-                point_colors=[rgba],
-            ),
-        )
+            if texts is not None:
+                rec.static(
+                    f"{path}/labels",
+                    c.points3d(
+                        centres, labels=texts, show_labels=show, radii=[0.0], point_colors=[rgba]
+                    ),
+                )
     return posed
 
 

@@ -21,6 +21,13 @@ How a recording is made (each step measured with rerun-sdk 0.41, see ``bench/ben
 2. The stream's sink is switched: Rerun encodes the chunks and the footer of that file.
 3. :mod:`.rrd` puts the job's id in place of the placeholder and joins the file with the
    layout's blueprint, encoded once per renderer, into one stream with one footer.
+
+The same job renders to the same recording (the same stores, entities and values), but not to
+the same bytes: rerun-sdk mints a chunk id and row ids (TUIDs: a timestamp and a counter) for
+every chunk it encodes, the footer lists them, and each renderer saves its own blueprints
+(view ids are random). Equal bytes would take at least building every chunk as an Arrow
+batch with our own ids (``rerun.chunk.Chunk.from_record_batch``, 18 µs a chunk alone) and
+rewriting the store info's row id: a sixth or more of a small recording's cost.
 """
 
 from __future__ import annotations
@@ -134,8 +141,9 @@ class Renderer:
         """The recordings of ``jobs``, in order: the same bytes as :meth:`render` of each.
 
         One after the other on the one stream: Rerun encodes a file mostly in the thread that
-        switches its sink, so two streams whose flushes overlap saved no CPU (measured in
-        ``bench/bench_render.py``); a process per core is what scales.
+        switches its sink, so two streams drawn and flushed in turn (one's flush overlapping
+        the other's drawing) took the same CPU and wall time per recording, within the noise
+        (2.2-2.6 ms for a small /plan); a process per core is what scales.
         """
         return [self.render(job) for job in jobs]
 

@@ -149,14 +149,7 @@ def _labels(labels: Sequence[str] | None, show: bool | None) -> dict[str, pa.Arr
 
 
 def boxes3d(
-    half_sizes: Any,
-    *,
-    centers=None,
-    quats_xyzw=None,
-    box_colors=None,
-    solid=False,
-    labels=None,
-    show_labels=None,
+    half_sizes: Any, *, centers=None, quats_xyzw=None, box_colors=None, solid=False
 ) -> Components:
     return _components(
         rr.Boxes3D,
@@ -165,13 +158,10 @@ def boxes3d(
         quaternions=None if quats_xyzw is None else quaternions(quats_xyzw),
         colors=None if box_colors is None else colors(box_colors),
         fill_mode=pa.array([SOLID], type=pa.uint8()) if solid else None,
-        **_labels(labels, show_labels),
     )
 
 
-def ellipsoids3d(
-    half_sizes: Any, centers: Any, quats_xyzw: Any, color: Color, labels=None, show_labels=None
-) -> Components:
+def ellipsoids3d(half_sizes: Any, centers: Any, quats_xyzw: Any, color: Color) -> Components:
     return _components(
         rr.Ellipsoids3D,
         half_sizes=vec3(half_sizes),
@@ -179,13 +169,10 @@ def ellipsoids3d(
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
-        **_labels(labels, show_labels),
     )
 
 
-def capsules3d(
-    lengths, radii, translations, quats_xyzw, color: Color, labels=None, show_labels=None
-) -> Components:
+def capsules3d(lengths, radii, translations, quats_xyzw, color: Color) -> Components:
     return _components(
         rr.Capsules3D,
         lengths=floats(lengths),
@@ -194,13 +181,10 @@ def capsules3d(
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
-        **_labels(labels, show_labels),
     )
 
 
-def cylinders3d(
-    lengths, radii, centers, quats_xyzw, color: Color, labels=None, show_labels=None
-) -> Components:
+def cylinders3d(lengths, radii, centers, quats_xyzw, color: Color) -> Components:
     return _components(
         rr.Cylinders3D,
         lengths=floats(lengths),
@@ -209,7 +193,6 @@ def cylinders3d(
         quaternions=quaternions(quats_xyzw),
         colors=colors([color]),
         fill_mode=pa.array([SOLID], type=pa.uint8()),
-        **_labels(labels, show_labels),
     )
 
 

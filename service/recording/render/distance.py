@@ -79,7 +79,7 @@ def _scene(rec: Recording, request: DistanceRequest, out: DistanceSceneResponse)
             "distance/all_segments",
             c.line_strips3d(
                 [[r.witness_a, r.witness_b] for r in others],
-                line_colors=[(120, 120, 120)],
+                line_colors=[palette.OTHER_SEGMENTS],
                 radii=[size * 0.0015],
             ),
         )

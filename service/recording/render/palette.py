@@ -12,6 +12,7 @@ NORMAL = (200, 0, 200)  # penetration and contact normals
 CONTACT = (220, 30, 30)
 LIGHT = (230, 230, 230)  # labelled marks: I/O, ends of a path, start and goal
 PATH = (170, 170, 170)
+OTHER_SEGMENTS = (120, 120, 120)  # a scene: to the obstacles that are not the nearest
 NOW = (255, 60, 60)  # what moves along t: the point in axis space, the /cycle-time crane
 FEM = (230, 60, 150)
 RACK_FACE = (70, 74, 86, 255)

@@ -75,21 +75,17 @@ def draw_bodies(
     """Log ``bodies`` under ``path``, all in ``color``; their core bodies.
 
     Entities: ``spheres``, ``boxes``, ``capsules``, ``cylinders`` (batched, one instance per
-    body, each labelled), ``meshes`` (all mesh bodies in one mesh, with ``labels``: a point at
-    each one's position, as a mesh has no labels of its own), ``degenerate`` and
-    ``degenerate_points`` (a hull that is a segment or a point). Empty labels are not shown,
-    nor any when there are more than :data:`MAX_LABELS` bodies.
+    body), ``meshes`` (all mesh bodies in one mesh), ``degenerate`` and ``degenerate_points``
+    (a hull that is a segment or a point), and ``labels`` (a point at each body's position)
+    when any label is not empty.
     """
     posed = core_bodies(bodies, path)
     groups: dict[str | None, list[int]] = {}
     for i, wire in enumerate(bodies):
         groups.setdefault(_primitive(wire), []).append(i)
     rgba = (*color[:3], 255)
-    show = len(bodies) <= MAX_LABELS
     for kind, idx in groups.items():
         sel = [posed[i] for i in idx]
-        texts = [labels[i] for i in idx] if any(labels[i] for i in idx) else None
-        shown = None if texts is None else show
         centres = np.array([b.position for b in sel])
         quats = np.array([b.quat_xyzw for b in sel])
         margin = np.array([b.margin for b in sel])
@@ -97,46 +93,36 @@ def draw_bodies(
         if kind == "sphere":
             radius = np.array([s.radius for s in shapes]) + margin
             half = np.repeat(radius[:, None], 3, axis=1)
-            rec.static(f"{path}/spheres", c.ellipsoids3d(half, centres, quats, rgba, texts, shown))
+            rec.static(f"{path}/spheres", c.ellipsoids3d(half, centres, quats, rgba))
         elif kind == "box":
             half = np.array([s.half_extents for s in shapes])
             rec.static(
                 f"{path}/boxes",
-                c.boxes3d(
-                    half,
-                    centers=centres,
-                    quats_xyzw=quats,
-                    box_colors=[rgba],
-                    solid=True,
-                    labels=texts,
-                    show_labels=shown,
-                ),
+                c.boxes3d(half, centers=centres, quats_xyzw=quats, box_colors=[rgba], solid=True),
             )
         elif kind == "capsule":
             half = np.array([s.half_length for s in shapes])
             axis = np.array([b.world_from_local()[0][:, 2] for b in sel])  # local +z, world
             radii = np.array([s.radius for s in shapes]) + margin
             start = centres - half[:, None] * axis
-            rec.static(
-                f"{path}/capsules",
-                c.capsules3d(2.0 * half, radii, start, quats, rgba, texts, shown),
-            )
+            rec.static(f"{path}/capsules", c.capsules3d(2.0 * half, radii, start, quats, rgba))
         elif kind == "cylinder":
             lengths = [2.0 * s.half_length for s in shapes]
             radii = [s.radius for s in shapes]
-            rec.static(
-                f"{path}/cylinders",
-                c.cylinders3d(lengths, radii, centres, quats, rgba, texts, shown),
-            )
+            rec.static(f"{path}/cylinders", c.cylinders3d(lengths, radii, centres, quats, rgba))
         else:
             _draw_meshes(rec, path, sel, color)
-            if texts is not None:
-                rec.static(
-                    f"{path}/labels",
-                    c.points3d(
-                        centres, labels=texts, show_labels=show, radii=[0.0], point_colors=[rgba]
-                    ),
-                )
+    if any(labels):
+        rec.static(
+            f"{path}/labels",
+            c.points3d(
+                np.array([b.position for b in posed]),
+                labels=list(labels),
+                show_labels=len(bodies) <= MAX_LABELS,
+                radii=[0.0],
+                point_colors=[rgba],
+            ),
+        )
     return posed
 
 

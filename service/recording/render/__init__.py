@@ -11,8 +11,10 @@ recording is still complete, on the documents-only layout). The drawings, one mo
 endpoint, each ``draw(rec, job, ctx)``, are found through the endpoint registry
 (``service.endpoints.ENDPOINTS[endpoint].render``): :mod:`.plan`, :mod:`.cycle_time`,
 :mod:`.distance`, :mod:`.simulate`. Their module docstrings list their entities; ``/`` holds
-the view coordinates (+z up) when the recording has a 3D view. A blueprint opens the viewer on
-the endpoint's layout (:mod:`.layouts`).
+the view coordinates (+z up) when a 3D view is rooted there (the axis space of a /plan, the
+rack face of a /cycle-time): the views rooted at ``/distance``, ``/sim`` and ``/warehouse``
+look the same without them (checked with the viewer: identical frames). A blueprint opens
+the viewer on the endpoint's layout (:mod:`.layouts`).
 
 How a recording is made (each step measured with rerun-sdk 0.41, see ``bench/bench_render.py``):
 

@@ -29,7 +29,6 @@ def draw_crane(rec: Recording, warehouse: Warehouse, t: np.ndarray, position: np
     at every instant.
     """
     rack, parts, base, dx, dz, dy = _warehouse(warehouse)
-    rec.static("/", c.view_coordinates_z_up())
     rec.static("warehouse/rack", rack)
     k = position.shape[1]
     pick = np.unique(np.linspace(0, k - 1, min(k, CRANE_FRAMES)).round().astype(int))

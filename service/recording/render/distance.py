@@ -32,7 +32,6 @@ SUMMARY_OBSTACLES = 20
 def draw(rec: Recording, job: Any, ctx: Any) -> None:
     """A pair (``b``) or a scene (``obstacles``), with the witnesses of the result that matters."""
     request: DistanceRequest = job.request
-    rec.static("/", c.view_coordinates_z_up())
     if request.b is not None:
         _pair(rec, request.a, request.b, job.response)
     else:

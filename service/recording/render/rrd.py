@@ -44,6 +44,8 @@ _CRC_SEED = 7850921
 _END, _SET_STORE_INFO, _ARROW_MSG, _ACTIVATION = 0, 1, 2, 3
 _LEN, _VARINT = 2, 0  # protobuf wire types used here
 _LZ4, _NO_COMPRESSION = 2, 1  # rerun.common.v1alpha1.Compression
+#: Rerun's LZ4 is the raw block format (lz4_flex), the size kept beside it in the protobuf.
+_LZ4_BLOCK = pa.Codec("lz4_raw")
 
 
 class FormatError(ValueError):
@@ -177,7 +179,7 @@ def _shift_manifest(manifest: bytes, shift: int, offsets: bytes) -> bytes:
         else:
             raise FormatError(f"unknown manifest compression {compression}")
         _add_to_offsets(ipc, shift, offsets)
-        payload = pa.compress(ipc, codec="lz4_raw", asbytes=True)
+        payload = _LZ4_BLOCK.compress(ipc, asbytes=True)
         part_bytes = (
             _varint_field(1, version)
             + _field(2, payload)

@@ -27,7 +27,6 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
     t = np.asarray(out.path.time, dtype=np.float64)
     p = np.asarray(out.path.position, dtype=np.float64).reshape(-1, 3)
     goal = [*request.goal, 0.0][:3]
-    rec.static("/", c.view_coordinates_z_up())
 
     at_origin = request.body.model_copy(update={"position": [0.0, 0.0, 0.0]})
     shapes.draw_bodies(rec, "sim/body", [at_origin], ["body"], palette.A)

@@ -140,7 +140,7 @@ class Renderer:
         return Rendered(data, error)
 
     def render_many(self, jobs: Sequence[RenderJob]) -> list[Rendered]:
-        """The recordings of ``jobs``, in order: the same bytes as :meth:`render` of each.
+        """The recordings of ``jobs``, in order: the same as :meth:`render` of each.
 
         One after the other on the one stream: Rerun encodes a file mostly in the thread that
         switches its sink, so two streams drawn and flushed in turn (one's flush overlapping

@@ -1,38 +1,90 @@
-"""Each endpoint's recording, read back with the pinned rerun-sdk, shows what the response says."""
+"""Each endpoint's recording, rendered from a real response and read back with the pinned
+rerun-sdk, shows what the response says.
+
+The responses come from the service itself (recording disabled); they are validated by the
+endpoint registry as a stored row would be, rendered by a :class:`Renderer`, and the bytes are
+read back with ``tests/recording/rrd.py``.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import re
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import BaseModel
 
-from service.recording.store import day_of
-from tests.conftest import drain
+from core.asrs.warehouse import Warehouse
+from service.endpoints import ENDPOINTS
+from service.recording.render import (
+    RenderContext,
+    Renderer,
+    RenderJob,
+    cleanup,
+    components,
+    layouts,
+)
+from service.recording.render import plan as plan_drawing
+from service.recording.render import rrd as frames
+from service.recording.render.writer import PLACEHOLDER_ID, Writer
+from service.settings import Settings
+from service.warehouse import describe, load_warehouse
 from tests.recording import rrd
 
 F32 = 1e-6  # Rerun stores positions and sizes as float32
+CREATED_NS = 1_765_000_000_123_000_000
 
 
-def record(client, endpoint: str, body: dict) -> tuple[dict, rrd.Recording]:
-    r = client.post(f"/{endpoint}", json=body)
+@pytest.fixture(scope="module")
+def renderer():
+    r = Renderer(RenderContext(warehouse=load_warehouse(None)))
+    yield r
+    r.close()
+
+
+@pytest.fixture
+def service(make_client, tmp_path):
+    settings = Settings(recordings_dir=tmp_path / "recordings", warmup=False, api_key=None,
+                        recording_enabled=False)  # fmt: skip
+    with make_client(settings) as client:
+        yield client
+
+
+def job_for(service, endpoint: str, body: dict, rid: str = "5" * 32) -> tuple[dict, RenderJob]:
+    """The service's answer to ``body`` and the job a stored row of it would be."""
+    r = service.post(f"/{endpoint}", json=body)
     assert r.status_code == 200, r.text
     out = r.json()
-    assert out["recording"] == "kept"
-    assert re.fullmatch(r"[0-9a-f]{32}", out["recording_id"])
-    assert r.headers["x-recording-id"] == out["recording_id"] == r.headers["x-request-id"]
-    recorder = client.app.state.recorder
-    assert drain(client) == 1
-    row = recorder.get(out["recording_id"])
-    assert row.state == "kept" and row.endpoint == endpoint
-    path = recorder.store.rrd(row)
-    assert path.parent.name == day_of(row.created_ns) and path.name == f"{out['recording_id']}.rrd"
-    assert path.stat().st_size == row.size
-    rec = rrd.read(path)
+    assert out["recording"] == "disabled"
+    stored = {k: v for k, v in out.items() if k not in ("recording", "recording_id")}
+    entry = ENDPOINTS[endpoint]
+    job = RenderJob(
+        id=rid,
+        endpoint=endpoint,
+        created_ns=CREATED_NS,
+        request=entry.parse_request(json.dumps(body).encode()),
+        response=entry.parse_response(json.dumps(stored).encode()),
+    )
+    return out, job
+
+
+def read(data: bytes, tmp_path: Path, name: str = "r.rrd") -> rrd.Recording:
+    path = tmp_path / name
+    path.write_bytes(data)
+    return rrd.read(path)
+
+
+def record(service, renderer, tmp_path, endpoint: str, body: dict) -> tuple[dict, rrd.Recording]:
+    out, job = job_for(service, endpoint, body)
+    rendered = renderer.render(job)
+    assert rendered.visuals_error is None
+    rec = read(rendered.rrd, tmp_path)
     assert rec.complete, "footer missing"
     assert rec.application_id == "asrs-motion"
-    assert rec.recording_id == out["recording_id"]
+    assert rec.recording_id == job.id
     assert rec.blueprints == 1
     return out, rec
 
@@ -63,11 +115,11 @@ CYCLE = {
 
 
 @pytest.mark.parametrize("accelerations", [True, False], ids=["acceleration", "constant-v"])
-def test_cycle_time_recording(client, accelerations):
+def test_cycle_time_recording(service, renderer, tmp_path, accelerations):
     body = dict(CYCLE)
     if not accelerations:
         body.pop("max_acceleration")
-    out, rec = record(client, "cycle-time", body)
+    out, rec = record(service, renderer, tmp_path, "cycle-time", body)
 
     for entity in ("/request", "/response", "/summary", "/rack/face", "/rack/io",
                    "/rack/fem", "/rack/jobs", "/rack/crane", "/rack/mast", "/crane/position",
@@ -75,7 +127,9 @@ def test_cycle_time_recording(client, accelerations):
         assert entity in rec.entities, entity
     requested = document_json(rec, "/request")
     assert {k: requested[k] for k in body} == body
-    assert document_json(rec, "/response")["jobs_total_time"] == out["jobs_total_time"]
+    response = document_json(rec, "/response")
+    assert response["jobs_total_time"] == out["jobs_total_time"]
+    assert "recording" not in response and "recording_id" not in response
     assert out["model"] in rec.text("/summary")
 
     L, H = out["rack"]["length"], out["rack"]["height"]
@@ -117,15 +171,23 @@ def test_cycle_time_recording(client, accelerations):
     assert (x[k], z[k]) == (pytest.approx(40.0, abs=1e-6), pytest.approx(12.0, abs=1e-6))
 
 
-def test_cycle_time_without_jobs_animates_fem_cycles(client):
+def test_cycle_time_without_jobs_animates_fem_cycles(service, renderer, tmp_path):
     body = {k: v for k, v in CYCLE.items() if k != "jobs"}
-    out, rec = record(client, "cycle-time", body)
+    out, rec = record(service, renderer, tmp_path, "cycle-time", body)
     assert "/rack/jobs" not in rec.entities and "/jobs/cycle_time" not in rec.entities
     t, _ = rec.scalars("/crane/position")
     # FEM single via P1, single via P2, dual: 2 + 2 + 4 handlings, and the FEM travel times.
     fem = out["fem_9851"]
     total = 2 * (fem["single"] - 2 * 10.0) + 8 * 10.0 + (fem["dual"] - 4 * 10.0)
     assert t[-1] == pytest.approx(total, rel=1e-9)
+
+
+def test_cycle_time_of_the_configured_warehouse_uses_its_crane(service, renderer, tmp_path):
+    body = {"warehouse": True, "jobs": [{"kind": "single", "location": {"bay": 5, "level": 3}}]}
+    out, rec = record(service, renderer, tmp_path, "cycle-time", body)
+    t, _ = rec.scalars("/crane/position")
+    assert out["model"] == "acceleration-aware"
+    assert t[-1] == pytest.approx(out["jobs_total_time"], rel=1e-9)
 
 
 # ---------------------------------------------------------------------------- /plan
@@ -138,13 +200,13 @@ PLAN = {
     "synchronization": "time",
     "sample_period": 0.25,
 }
-
-
 UNITS = {"position": "m", "velocity": "m/s", "acceleration": "m/s²"}
+CRANE_MOVE = {"from_location": {"bay": 2, "level": 1}, "to_location": {"bay": 15, "level": 6},
+              "synchronization": "time", "samples": 41}  # fmt: skip
 
 
-def test_plan_recording_series_equal_the_samples(client):
-    out, rec = record(client, "plan", PLAN)
+def test_plan_recording_series_equal_the_samples(service, renderer, tmp_path):
+    out, rec = record(service, renderer, tmp_path, "plan", PLAN)
     samples = out["samples"]
     for quantity in ("position", "velocity", "acceleration"):
         t, v = rec.scalars(f"/plan/{quantity}")
@@ -157,11 +219,9 @@ def test_plan_recording_series_equal_the_samples(client):
     assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN}
 
 
-def test_plan_between_locations_shows_the_crane_moving_in_the_rack(client):
-    body = {"from_location": {"bay": 2, "level": 1}, "to_location": {"bay": 15, "level": 6},
-            "synchronization": "time", "samples": 41}  # fmt: skip
-    out, rec = record(client, "plan", body)
-    structure = client.get("/warehouse").json()["structure"]
+def test_plan_between_locations_shows_the_crane_moving_in_the_rack(service, renderer, tmp_path):
+    out, rec = record(service, renderer, tmp_path, "plan", CRANE_MOVE)
+    structure = service.get("/warehouse").json()["structure"]
     centers = rec.value("/warehouse/rack", "Boxes3D:centers")
     assert close32(centers, [b["position"] for b in structure])
     t, translations = rec.series("/warehouse/crane/mast", "Transform3D:translation")
@@ -174,9 +234,24 @@ def test_plan_between_locations_shows_the_crane_moving_in_the_rack(client):
     assert np.allclose(z - lift, z[0] - lift[0], atol=1e-5)  # and the carriage the lift axis
     names = rec.value("/plan/position", "SeriesLines:names")
     assert names == ["travel [m]", "lift [m]", "fork [m]"]
+    assert not any(e.startswith("/space") for e in rec.entities)  # no view shows it
 
 
-def test_plan_recording_compare_n_family(client):
+def test_the_crane_is_drawn_in_the_warehouse_of_the_context(service, tmp_path):
+    """The rack comes from ``RenderContext.warehouse``, not from the environment."""
+    _, job = job_for(service, "plan", CRANE_MOVE)
+    small = Warehouse(bays=16, levels=7)
+    assert describe(small).structure != describe(load_warehouse(None)).structure
+    own = Renderer(RenderContext(warehouse=small))
+    try:
+        rec = read(own.render(job).rrd, tmp_path)
+    finally:
+        own.close()
+    centers = rec.value("/warehouse/rack", "Boxes3D:centers")
+    assert close32(centers, [p.center for p in small.structure()])
+
+
+def test_plan_recording_compare_n_family(service, renderer, tmp_path):
     body = {
         "current_position": [0.0],
         "target_position": [1.0],
@@ -184,7 +259,7 @@ def test_plan_recording_compare_n_family(client):
         "n": 2.0,
         "compare_n": [2, 3, 4, 5, 6, 7, 8, 9, 10],
     }
-    out, rec = record(client, "plan", body)
+    out, rec = record(service, renderer, tmp_path, "plan", body)
     alternatives = out["alternatives"]
     assert len(alternatives) == 9
     _, positions = rec.scalars("/family/position")
@@ -207,7 +282,7 @@ def test_plan_recording_compare_n_family(client):
 # ---------------------------------------------------------------------------- /distance
 
 
-def test_distance_pair_recording(client):
+def test_distance_pair_recording(service, renderer, tmp_path):
     body = {
         "a": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0.0, 0.0, 0.0]},
         "b": {
@@ -216,7 +291,7 @@ def test_distance_pair_recording(client):
             "quat_xyzw": [0.0, 0.0, 0.3826834, 0.9238795],
         },
     }
-    out, rec = record(client, "distance", body)
+    out, rec = record(service, renderer, tmp_path, "distance", body)
     assert close32(rec.value("/distance/a/spheres", "Ellipsoids3D:half_sizes"), [[0.5] * 3])
     assert close32(rec.value("/distance/a/spheres", "Ellipsoids3D:centers"), [[0, 0, 0]])
     assert close32(rec.value("/distance/b/boxes", "Boxes3D:half_sizes"), [[0.5, 0.25, 0.75]])
@@ -232,7 +307,7 @@ def test_distance_pair_recording(client):
     assert f"{out['distance']:.9g}" in rec.text("/summary")
 
 
-def test_distance_capsule_is_shifted_to_rerun_end_anchor(client):
+def test_distance_capsule_is_shifted_to_rerun_end_anchor(service, renderer, tmp_path):
     """Our capsule is centred; Rerun's starts at its translation and extends along local +z."""
     quat = [0.0, np.sin(np.pi / 8), 0.0, np.cos(np.pi / 8)]  # 45° about y
     body = {
@@ -243,8 +318,8 @@ def test_distance_capsule_is_shifted_to_rerun_end_anchor(client):
         },
         "b": {"shape": {"kind": "sphere", "radius": 0.1}, "position": [4.0, 2.0, 3.0]},
     }
-    out, rec = record(client, "distance", body)
-    assert None not in out["witness_a"], out  # (once seen flaky: NaN witnesses from core?)
+    out, rec = record(service, renderer, tmp_path, "distance", body)
+    assert None not in out["witness_a"], out
     axis = np.array([np.sin(np.pi / 4), 0.0, np.cos(np.pi / 4)])  # local +z after the rotation
     start = np.array([1.0, 2.0, 3.0]) - 0.5 * axis
     assert close32(rec.value("/distance/a/capsules", "Capsules3D:translations"), [start])
@@ -256,13 +331,13 @@ def test_distance_capsule_is_shifted_to_rerun_end_anchor(client):
     assert np.linalg.norm(w - (start + s * axis)) == pytest.approx(0.2, abs=1e-5)
 
 
-def test_distance_hull_is_a_mesh_of_the_hull(client):
+def test_distance_hull_is_a_mesh_of_the_hull(service, renderer, tmp_path):
     vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.2, 0.2, 0.2], [0, 0, 0]]
     body = {
         "a": {"shape": {"kind": "convex", "vertices": vertices}, "position": [0.0, 0.0, 0.0]},
         "b": {"shape": {"kind": "cone", "radius": 0.5, "half_length": 0.5}, "position": [3, 0, 0]},
     }
-    _, rec = record(client, "distance", body)
+    _, rec = record(service, renderer, tmp_path, "distance", body)
     mesh = np.asarray(rec.value("/distance/a/meshes", "Mesh3D:vertex_positions"))
     triangles = rec.value("/distance/a/meshes", "Mesh3D:triangle_indices")
     assert len(triangles) == 4  # a tetrahedron: the interior and duplicate points are dropped
@@ -276,7 +351,32 @@ def test_distance_hull_is_a_mesh_of_the_hull(client):
     assert radial.max() == pytest.approx(0.5, abs=1e-5)
 
 
-def test_distance_scene_recording(client):
+def test_distance_rounded_and_mapped_bodies_are_meshes_of_core_support_points(
+    service, renderer, tmp_path
+):
+    """A margin and a ``linear`` map reach the mesh through core's body (its support points)."""
+    body = {
+        "a": {
+            "shape": {"kind": "box", "half_extents": [1.0, 1.0, 1.0], "margin": 0.25},
+            "position": [0.0, 0.0, 0.0],
+        },
+        "b": {
+            "shape": {"kind": "sphere", "radius": 1.0},
+            "position": [5.0, 0.0, 0.0],
+            "linear": [[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.5]],
+        },
+    }
+    _, rec = record(service, renderer, tmp_path, "distance", body)
+    rounded = np.asarray(rec.value("/distance/a/meshes", "Mesh3D:vertex_positions"))
+    assert np.abs(rounded).max() == pytest.approx(1.25, abs=1e-5)  # face + margin
+    assert np.linalg.norm(rounded, axis=1).max() <= np.sqrt(3) + 0.25 + 1e-5
+    ellipsoid = np.asarray(rec.value("/distance/b/meshes", "Mesh3D:vertex_positions"))
+    q = (ellipsoid - [5.0, 0.0, 0.0]) / [2.0, 1.0, 0.5]  # back to the unit sphere
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-5)
+    assert np.ptp(ellipsoid[:, 0]) == pytest.approx(4.0, rel=1e-2)
+
+
+def test_distance_scene_recording(service, renderer, tmp_path):
     obstacles = [
         {"shape": {"kind": "box", "half_extents": [1, 1, 1]}, "position": [3, 0, 1]},
         {"shape": {"kind": "cylinder", "radius": 0.3, "half_length": 1}, "position": [0, 2, 1]},
@@ -290,7 +390,7 @@ def test_distance_scene_recording(client):
         },
         "obstacles": obstacles,
     }
-    out, rec = record(client, "distance", body)
+    out, rec = record(service, renderer, tmp_path, "distance", body)
     nearest = out["nearest"]
     result = next(r for r in out["results"] if r["index"] == nearest)
     assert close32(
@@ -300,7 +400,9 @@ def test_distance_scene_recording(client):
     assert close32(rec.value("/distance/obstacles/boxes", "Boxes3D:half_sizes"), [[1, 1, 1]])
     assert close32(rec.value("/distance/obstacles/spheres", "Ellipsoids3D:half_sizes"), [[0.5] * 3])
     assert "/distance/obstacles/cylinders" in rec.entities
-    assert "/distance/obstacles/meshes" in rec.entities  # the polygon
+    polygon = np.asarray(rec.value("/distance/obstacles/meshes", "Mesh3D:vertex_positions"))
+    corners = {(-2.0, -2.0, 0.0), (2.0, -2.0, 0.0), (-2.0, 2.0, 0.0)}  # a fan around its centre
+    assert {tuple(np.round(p, 6)) for p in polygon} == corners | {(-0.666667, -0.666667, 0.0)}
     assert any(e.startswith("/distance/nearest/") for e in rec.entities)
     segments = rec.value("/distance/all_segments", "LineStrips3D:strips")
     assert len(segments) == len(out["results"]) - 1
@@ -310,7 +412,7 @@ def test_distance_scene_recording(client):
 # ---------------------------------------------------------------------------- /simulate
 
 
-def test_simulate_recording_animates_the_path(client):
+def test_simulate_recording_animates_the_path(service, renderer, tmp_path):
     wall = {"shape": {"kind": "box", "half_extents": [0.1, 5.0, 1.0]}, "position": [3, 0, 0]}
     cube = {
         "shape": {"kind": "box", "half_extents": [0.25, 0.25, 0.25]},
@@ -325,7 +427,7 @@ def test_simulate_recording_animates_the_path(client):
         "obstacles": [wall, cube],
         "plane": "xy",
     }
-    out, rec = record(client, "simulate", body)
+    out, rec = record(service, renderer, tmp_path, "simulate", body)
     # the body's shape sits at its own origin; a translation per sample moves it along the path
     assert close32(rec.value("/sim/body/spheres", "Ellipsoids3D:centers"), [[0, 0, 0]])
     t, translations = rec.series("/sim/body", "Transform3D:translation")
@@ -339,3 +441,132 @@ def test_simulate_recording_animates_the_path(client):
     contacts = rec.value("/sim/contacts", "Points3D:positions")
     assert close32(contacts, [c["point"] for c in out["contacts"]])
     assert out["reason"] in rec.text("/summary")
+
+
+# ---------------------------------------------------------------------------- the renderer
+
+PLAN_101 = {"current_position": [0, 0], "target_position": [10, 4], "max_velocity": [2, 1],
+            "max_acceleration": [1, 1]}  # fmt: skip
+
+
+def content(rec: rrd.Recording) -> tuple:
+    """What a recording holds, without its chunk and row ids: static values, temporal series."""
+    temporal = {}
+    for entity, batches in rec.temporal.items():
+        rows = []
+        for b in batches:
+            b = b.drop_columns(["rerun.controls.RowId"])
+            rows.append(b.set_column(b.schema.get_field_index("t"), "t", b["t"].cast("int64")))
+        temporal[entity] = [r.to_pylist() for r in rows]
+    return rec.application_id, rec.recording_id, rec.blueprints, rec.static, temporal
+
+
+def test_a_failing_drawing_keeps_the_documents_and_says_why(
+    service, renderer, tmp_path, monkeypatch
+):
+    _, job = job_for(service, "plan", PLAN_101)
+
+    def broken(rec, job, ctx):
+        rec.static("plan/partial", components.text_document("drawn before the failure"))
+        raise RuntimeError("no visuals today")
+
+    monkeypatch.setattr(plan_drawing, "draw", broken)
+    rendered = renderer.render(job)
+    assert rendered.visuals_error == "RuntimeError: no visuals today"
+    rec = read(rendered.rrd, tmp_path)
+    assert rec.complete and rec.blueprints == 1 and rec.recording_id == job.id
+    assert {"/request", "/response", "/error", "/plan/partial"} <= rec.entities
+    assert "no visuals today" in rec.text("/error")
+    assert document_json(rec, "/response")["duration"] == job.response.duration
+    monkeypatch.undo()
+    # the renderer goes on as before
+    again = read(renderer.render(job).rrd, tmp_path, "again.rrd")
+    assert "/error" not in again.entities and "/plan/position" in again.entities
+
+
+def test_an_endpoint_without_a_drawing_gets_the_documents(renderer, tmp_path):
+    class Echo(BaseModel):
+        text: str
+
+    job = RenderJob("e" * 32, "echo", CREATED_NS, Echo(text="hello"), Echo(text="back"))
+    rendered = renderer.render(job)
+    assert rendered.visuals_error is None
+    rec = read(rendered.rrd, tmp_path)
+    assert rec.complete and rec.blueprints == 1
+    assert rec.entities == {"/request", "/response", "/__properties"}
+    assert document_json(rec, "/request") == {"text": "hello"}
+    assert "POST /echo" in rec.text("/response")
+
+
+def test_render_many_equals_render_one_by_one(service, renderer, tmp_path):
+    jobs = [job_for(service, "plan", PLAN_101, rid=f"{k:032x}")[1] for k in range(3)] + [
+        job_for(service, "cycle-time", CYCLE, rid="c" * 32)[1]
+    ]
+    many = renderer.render_many(jobs)
+    assert len(many) == len(jobs)
+    for k, (job, rendered) in enumerate(zip(jobs, many, strict=True)):
+        alone = renderer.render(job)
+        assert rendered.visuals_error is alone.visuals_error is None
+        got = content(read(rendered.rrd, tmp_path, f"many{k}.rrd"))
+        want = content(read(alone.rrd, tmp_path, f"alone{k}.rrd"))
+        assert got == want
+        assert got[1] == job.id
+
+
+def test_the_same_job_renders_the_same_recording(service, renderer, tmp_path):
+    """Same content, byte for byte but for the chunk and row ids Rerun mints (time-based)."""
+    _, job = job_for(service, "plan", PLAN_101)
+    first, second = renderer.render(job), renderer.render(job)
+    assert content(read(first.rrd, tmp_path, "1.rrd")) == content(
+        read(second.rrd, tmp_path, "2.rrd")
+    )
+    assert abs(len(first.rrd) - len(second.rrd)) < 0.01 * len(first.rrd)
+
+
+def test_ids_are_checked_and_a_closed_renderer_starts_again(service, tmp_path):
+    _, job = job_for(service, "plan", PLAN_101)
+    own = Renderer(RenderContext(warehouse=load_warehouse(None)))
+    with pytest.raises(ValueError, match="32 lowercase hex"):
+        own.render(dataclasses.replace(job, id="../../etc/passwd"))
+    first = read(own.render(job).rrd, tmp_path, "1.rrd")
+    own.close()
+    second = read(own.render(dataclasses.replace(job, id="f" * 32)).rrd, tmp_path, "2.rrd")
+    own.close()
+    assert first.recording_id == job.id and second.recording_id == "f" * 32
+    drawn = [e for e in first.static if e.startswith(("/plan", "/space"))]
+    assert drawn and all(first.static[e] == second.static[e] for e in drawn)
+
+
+def _threads() -> int:
+    return len(os.listdir("/proc/self/task"))
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts threads in /proc")
+def test_rendering_leaks_no_threads(service, tmp_path):
+    """A stream per recording cost two threads each until cleaned up (NOTES.md); a renderer
+    keeps one stream, and closing it frees its threads."""
+    _, job = job_for(service, "plan", PLAN_101)
+    before = _threads()
+    own = Renderer(RenderContext(warehouse=load_warehouse(None)))
+    own.render(job)
+    during = _threads()
+    for _ in range(50):
+        own.render(job)
+    assert _threads() <= during
+    own.close()
+    assert _threads() <= before + 1  # Rerun may keep a global worker of its own
+
+
+def test_every_layout_opens_on_one_blueprint(tmp_path):
+    writer = Writer()
+    try:
+        writer.begin("layouts").static("request", components.text_document("# a request"))
+        recording = writer.finish().with_recording_id(PLACEHOLDER_ID, "a" * 32)
+    finally:
+        writer.close()
+        cleanup()
+    for name in layouts.names():
+        rec = read(frames.join(layouts.encode(name), recording), tmp_path, f"{name}.rrd")
+        assert rec.complete and rec.blueprints == 1 and rec.recording_id == "a" * 32, name
+        assert rec.entities == {"/request", "/__properties"}
+    cleanup()

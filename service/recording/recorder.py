@@ -1,7 +1,9 @@
 """The service's side of the record: commit a row per request, serve recordings, keep it tidy.
 
 On the request path (:meth:`Recorder.record`), the request and response bodies become a
-pending row, committed before the answer: from then on the answer's ``"kept"`` is a promise the
+pending row, committed before the answer (on the event loop for SQLite; through a group-commit
+thread, :mod:`service.recording.committer`, for a store whose commit waits for the network or
+the disk): from then on the answer's ``"kept"`` is a promise the
 store keeps through a SIGKILL (SPEC §13). The commit is the request's only cost: the row is
 drawn later by a render worker (:mod:`service.recording.worker`), never by the request.
 ``"dropped"`` is answered only when the pending rows' bodies are over ``pending_max_bytes``
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from service.metrics import Metrics, StoreCollector, multiprocess
+from service.recording.committer import Committer
 from service.recording.pool import WorkerPool
 from service.recording.store import Row, Store, StoreError, open_store
 from service.settings import Settings
@@ -64,6 +67,7 @@ class Recorder:
         self._metrics_dir: str | None = None
         self._on_demand: concurrent.futures.ThreadPoolExecutor | None = None
         self._on_demand_worker: Any = None
+        self._committer: Committer | None = None
         if metrics is not None:
             metrics.add_collector(StoreCollector(self._scrape))
 
@@ -92,6 +96,8 @@ class Recorder:
             self.pool.stop()
         if self._maintenance is not None:
             self._maintenance.join(5.0)
+        if self._committer is not None:
+            self._committer.stop()
         if self._on_demand is not None:
             self._on_demand.submit(self._close_on_demand).result(10.0)
             self._on_demand.shutdown(wait=True)
@@ -106,6 +112,8 @@ class Recorder:
         except StoreError as exc:
             self._set_fault(f"cannot open the store: {exc}")
         else:
+            if self.store.blocking:
+                self._committer = Committer(self.store)
             self._refresh()
 
     def _set_fault(self, reason: str) -> None:
@@ -116,23 +124,37 @@ class Recorder:
     # -- the request path ---------------------------------------------------------------------
 
     async def record(self, endpoint: str, rid: str, request: bytes, response: bytes) -> str:
-        """Commit the row of an answered request; what the answer says of its recording."""
-        store = self.store
-        if store is not None and store.blocking and self.enabled and self.fault is None:
-            # the commit waits for the disk or the network: not on the event loop
-            return await asyncio.to_thread(self.record_now, endpoint, rid, request, response)
-        return self.record_now(endpoint, rid, request, response)
+        """Commit the row of an answered request; what the answer says of its recording.
 
-    def record_now(self, endpoint: str, rid: str, request: bytes, response: bytes) -> str:
-        """:meth:`record` in the calling thread."""
+        An embedded store commits here, on the event loop (tens of microseconds: less than a
+        hop to a thread); a store whose commit waits for the disk or the network goes through
+        the committer thread, which commits concurrent requests' rows together.
+        """
+        refused = self._refuse(endpoint, len(request) + len(response))
+        if refused is not None:
+            return refused
+        row = (rid, endpoint, time.time_ns(), request, response)
+        try:
+            if self._committer is not None:
+                await asyncio.wrap_future(self._committer.submit(row))
+            else:
+                self._require().insert_many([row])
+        except (StoreError, RuntimeError) as exc:
+            return self._failed(endpoint, len(request) + len(response), exc)
+        if self.metrics is not None:
+            self.metrics.recordings_kept.labels(endpoint).inc()
+        return "kept"
+
+    def _refuse(self, endpoint: str, size: int) -> str | None:
+        """Why this request's row is not even tried (disabled, faulted, over the cap), or None
+        (then its size is counted as pending)."""
         if not self.enabled:
             return "disabled"
-        store, m = self.store, self.metrics
-        if self.fault is not None or store is None:
+        m = self.metrics
+        if self.fault is not None or self.store is None:
             if m is not None:
                 m.recordings_failed.labels(endpoint, "recorder").inc()
             return "failed"
-        size = len(request) + len(response)
         with self._lock:
             if self._pending_bytes + size > self.settings.pending_max_bytes:
                 if m is not None:
@@ -140,19 +162,16 @@ class Recorder:
                 return "dropped"
             self._pending_bytes += size
             self._pending_rows += 1
-        try:
-            store.insert(rid, endpoint, time.time_ns(), request, response)
-        except StoreError as exc:
-            with self._lock:
-                self._pending_bytes -= size
-                self._pending_rows -= 1
-            self._set_fault(str(exc))
-            if m is not None:
-                m.recordings_failed.labels(endpoint, "store").inc()
-            return "failed"
-        if m is not None:
-            m.recordings_kept.labels(endpoint).inc()
-        return "kept"
+        return None
+
+    def _failed(self, endpoint: str, size: int, exc: Exception) -> str:
+        with self._lock:
+            self._pending_bytes -= size
+            self._pending_rows -= 1
+        self._set_fault(str(exc))
+        if self.metrics is not None:
+            self.metrics.recordings_failed.labels(endpoint, "store").inc()
+        return "failed"
 
     # -- reading ------------------------------------------------------------------------------
 

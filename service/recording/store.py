@@ -183,12 +183,19 @@ class Store:
         self, rid: str, endpoint: str, created_ns: int, request: bytes, response: bytes
     ) -> None:
         """Commit a pending row; when this returns, the row survives the service being killed."""
+        self.insert_many([(rid, endpoint, created_ns, request, response)])
+
+    def insert_many(self, rows: Sequence[tuple[str, str, int, bytes, bytes]]) -> None:
+        """Commit pending rows ``(id, endpoint, created_ns, request, response)``, in one
+        transaction: all of them or none."""
         with self._tx(write=True) as execute:
-            execute(
-                "INSERT INTO recordings (id, endpoint, created_ns, request, response, body_bytes)"
-                " VALUES (?, ?, ?, ?, ?, ?)",
-                (rid, endpoint, created_ns, request, response, len(request) + len(response)),
-            )
+            for rid, endpoint, created_ns, request, response in rows:
+                execute(
+                    "INSERT INTO recordings"
+                    " (id, endpoint, created_ns, request, response, body_bytes)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    (rid, endpoint, created_ns, request, response, len(request) + len(response)),
+                )
 
     def pending(self) -> tuple[int, int]:
         """``(rows, bytes of their bodies)`` waiting to be rendered."""

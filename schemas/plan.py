@@ -40,6 +40,19 @@ MAX_COMPARE_N = 100
 Periods = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=2.0, le=cv.MAX_PERIODS)]
 
 AxisList = Annotated[list[Coordinate], Field(min_length=1, max_length=cv.MAX_AXES)]
+#: [m/s] a signed velocity, |v| <= 1e3
+SignedSpeed = Annotated[
+    float, Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_SPEED, le=cv.MAX_SPEED)
+]
+AxisSpeeds = Annotated[list[SignedSpeed], Field(min_length=1, max_length=cv.MAX_AXES)]
+
+
+class PositionLimits(RequestModel):
+    """Per-axis position bounds of a state-to-state move."""
+
+    min: AxisList = Field(description="[m] least position per axis")
+    max: AxisList = Field(description="[m] greatest position per axis")
+
 
 _PAPER = {
     "current_position": [0.0, 0.0],
@@ -159,6 +172,22 @@ class PlanRequest(RequestModel):
         description="[s] explicit sample times >= 0, kept in the order given; past an axis's "
         "arrival it holds its target",
     )
+    current_velocity: AxisSpeeds | None = Field(
+        default=None,
+        description="[m/s] start velocity per axis (default 0). Any of current_velocity, "
+        "target_velocity or position_limits plans a time-optimal state-to-state move "
+        "(profile 'state-to-state') instead of the n-period family; a start speed beyond "
+        "max_velocity brakes first",
+    )
+    target_velocity: AxisSpeeds | None = Field(
+        default=None,
+        description="[m/s] velocity per axis at the arrival (default 0), within max_velocity",
+    )
+    position_limits: PositionLimits | None = Field(
+        default=None,
+        description="[m] per axis min/max: every instant of the move stays inside, or a 422 "
+        "names the axis that cannot",
+    )
     compare_n: Annotated[list[Periods], Field(min_length=1, max_length=MAX_COMPARE_N)] | None = (
         Field(
             default=None,
@@ -220,6 +249,25 @@ class PlanSamples(ResponseModel):
     )
 
 
+class PlanPhase(ResponseModel):
+    """One phase of a state-to-state profile."""
+
+    kind: Literal["brake", "accelerate", "decelerate", "cruise", "jerk"] = Field(
+        description="'brake': bring a start speed beyond max_velocity back to it; "
+        "'accelerate'/'decelerate': constant acceleration, the speed rises/falls; 'cruise': "
+        "constant velocity; 'jerk': the acceleration ramps"
+    )
+    start: float = Field(description="[s]")
+    end: float = Field(description="[s]")
+    acceleration: float = Field(description="[m/s²] at the start of the phase")
+    jerk: float = Field(description="[m/s³]")
+    limit: Literal["velocity", "acceleration", "jerk", "synchronization"] | None = Field(
+        description="the limit that binds: the phase is at max_velocity, max_acceleration or "
+        "max_jerk, or below them all because the axis was stretched to the common duration "
+        "('synchronization'); null for a cruise between phases of a time-optimal profile"
+    )
+
+
 class PlanAlternative(ResponseModel):
     """One member of the ``compare_n`` family."""
 
@@ -251,10 +299,13 @@ class PlanResponse(RecordedResponse):
         description="[m] goal per axis (as given, or the crane's at to_location)"
     )
     axis_durations: list[float] = Field(description="[s] arrival time per axis")
-    n: list[float] = Field(description="[-] number of periods per axis")
-    phase_times: list[tuple[float, float]] = Field(
+    n: list[float | None] = Field(
+        description="[-] number of periods per axis; in a state-to-state plan null for an axis "
+        "the n-period family cannot express (one that does not start and end at rest)"
+    )
+    phase_times: list[list[float]] = Field(
         description="[s] per axis [t1, t2] = [tf/n, (n-1)·tf/n]: end of acceleration, start "
-        "of deceleration"
+        "of deceleration; for an axis whose n is null, the boundaries between its phases"
     )
     peak_velocity: list[float] = Field(description="[m/s] signed cruise velocity per axis")
     peak_acceleration: list[float] = Field(
@@ -271,4 +322,37 @@ class PlanResponse(RecordedResponse):
     samples: PlanSamples
     alternatives: list[PlanAlternative] | None = Field(
         default=None, description="the compare_n family, in the order asked; null if not asked"
+    )
+    profile: Literal["n-period", "state-to-state", "jerk-limited"] = Field(
+        default="n-period",
+        description="'n-period': the paper's rest-to-rest family (the default; the fields "
+        "below are then absent); 'state-to-state': time-optimal and acceleration-limited from "
+        "any state to any state",
+    )
+    phases: list[list[PlanPhase]] | None = Field(
+        default=None, description="state-to-state: per axis, its phases in order"
+    )
+    overshoot: list[bool] | None = Field(
+        default=None,
+        description="state-to-state: per axis, true when it leaves the segment between its "
+        "current and target position before it arrives (e.g. it must brake past the target)",
+    )
+    position_extrema: list[tuple[float, float]] | None = Field(
+        default=None, description="[m] state-to-state: per axis [least, greatest] position"
+    )
+    minimum_durations: list[float] | None = Field(
+        default=None,
+        description="[s] state-to-state: per axis, its own minimum duration (synchronization "
+        "'none')",
+    )
+    blocked_intervals: list[list[tuple[float, float]]] | None = Field(
+        default=None,
+        description="[s] state-to-state: per axis, the open intervals of durations it cannot "
+        "take (with a target velocity an axis may arrive in 2 s or in 5 s but not in 3 s); "
+        "synchronization 'time' avoids them",
+    )
+    synchronization_fallback: str | None = Field(
+        default=None,
+        description="state-to-state with synchronization 'phase': why the axes could not "
+        "share a straight line, so that 'time' was used; null when 'phase' held",
     )

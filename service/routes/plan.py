@@ -12,7 +12,7 @@ from starlette.concurrency import run_in_threadpool
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
-from core.motion import TrajectoryPlan, plan_trapezoid
+from core.motion import StateToStatePlan, TrajectoryPlan, plan_state_to_state, plan_trapezoid
 from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
 from service.deps import RecorderDep, record_and_respond
 from service.recorder import Recorder
@@ -103,6 +103,70 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
     }
 
 
+#: Request fields that ask for a state-to-state plan instead of the n-period family.
+STATE_TO_STATE_FIELDS = ("current_velocity", "target_velocity", "position_limits")
+
+
+def _is_state_to_state(body: PlanRequest) -> bool:
+    """Any state-to-state field present (even all zeros) selects the state-to-state planner."""
+    return any(getattr(body, name) is not None for name in STATE_TO_STATE_FIELDS)
+
+
+def _state_to_state(body: PlanRequest, axes: _Axes) -> StateToStatePlan:
+    """The request's state-to-state plan (``core.motion.state_to_state``)."""
+    limits = body.position_limits
+    return plan_state_to_state(
+        current_position=axes.current,
+        target_position=axes.target,
+        max_velocity=axes.max_velocity,
+        max_acceleration=axes.max_acceleration,
+        current_velocity=body.current_velocity,
+        target_velocity=body.target_velocity,
+        position_limits=None if limits is None else (limits.min, limits.max),
+        synchronization=body.synchronization,
+        samples=body.samples,
+        sample_period=body.sample_period,
+        at_times=body.at_times,
+        duration=body.duration,
+        n=body.n,
+        compare_n=body.compare_n,
+        clearance=body.clearance,
+    )
+
+
+def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
+    """The ``PlanResponse`` body of a state-to-state plan (same encoding as :func:`_payload`)."""
+    c = np.ascontiguousarray
+    return {
+        "mode": plan.mode,
+        "synchronization": plan.synchronization,
+        "duration": plan.duration,
+        "current_position": c(plan.current_position),
+        "target_position": c(plan.target_position),
+        "axis_durations": c(plan.axis_durations),
+        "n": plan.n,
+        "phase_times": plan.phase_times,
+        "peak_velocity": c(plan.peak_velocity),
+        "peak_acceleration": c(plan.peak_acceleration),
+        "axes": None,
+        "clearance": None,
+        "samples": {
+            "time": c(plan.time),
+            "position": c(plan.position),
+            "velocity": c(plan.velocity),
+            "acceleration": c(plan.acceleration),
+        },
+        "alternatives": None,
+        "profile": plan.profile,
+        "phases": [[dataclasses.asdict(ph) for ph in axis] for axis in plan.phases],
+        "overshoot": plan.overshoot,
+        "position_extrema": c(plan.position_extrema),
+        "minimum_durations": c(plan.minimum_durations),
+        "blocked_intervals": plan.blocked_intervals,
+        "synchronization_fallback": plan.synchronization_fallback,
+    }
+
+
 #: Sample-axis values up to which a plan is computed on the event loop (about 2 ms of work).
 INLINE_VALUES = 100_000
 
@@ -138,6 +202,11 @@ async def plan(body: PlanRequest, request: Request, recorder: RecorderDep) -> Re
 def _plan(body: PlanRequest, request: Request, recorder: Recorder) -> Response:
     warehouse = request.app.state.warehouse
     axes = _axes(body, warehouse)
+    if _is_state_to_state(body):
+        out = _state_to_state_payload(_state_to_state(body, axes))
+        if axes.names is not None:
+            out["axes"] = axes.names
+        return record_and_respond(request, recorder, "plan", body, out)
     result = plan_trapezoid(
         current_position=axes.current,
         target_position=axes.target,

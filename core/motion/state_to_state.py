@@ -1,0 +1,368 @@
+"""State-to-state plans of 1 to 16 axes: any start and target velocity, within the limits.
+
+The n-period family (``core.motion.planner``) moves rest to rest; this module plans from any
+state to any state, time-optimally, with ruckig's vocabulary and synchronizations
+(``core.motion.synchronize``): second order (``core.motion.second_order``, ``max_velocity`` and
+``max_acceleration``). Units: see ``core.conventions``.
+
+What the request may combine (anything else is :class:`~core.errors.InvalidInput`):
+
+- ``max_velocity`` and ``max_acceleration`` are required: the plan is always minimum time.
+- ``current_velocity``/``target_velocity`` default to 0 per axis. A start speed beyond
+  ``max_velocity`` is allowed: the axis brakes first (phase kind ``brake``). A target speed
+  beyond it is :class:`~core.errors.InvalidInput`: the axis could never arrive within its limits.
+- ``duration`` and ``n`` belong to the n-period family and are refused here, as is
+  ``compare_n`` (what they would mean for a move that does not start or end at rest is not
+  the paper's family) and ``clearance`` (it checks n-period plans).
+- ``position_limits``: the planned move (until the last axis arrives) must stay inside; when it
+  cannot, :class:`~core.errors.Infeasible` names the axis, the extreme and when it is reached.
+
+Where the n-period family expresses an axis's move (start and target at rest, accelerating and
+decelerating for equal times), its ``n`` and ``phase_times`` ``[t1, t2]`` are reported as the
+n-period planner would; otherwise ``n`` is None and ``phase_times`` lists the profile's own phase
+boundaries.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core import conventions as cv
+from core.errors import Infeasible, InvalidInput
+from core.motion.planner import _axis_values, _fmt, _positions, sample_times
+from core.motion.profile import Phase, Profile, evaluate_profiles
+from core.motion.second_order import SecondOrderAxis
+from core.motion.synchronize import synchronize
+
+__all__ = ["StateToStatePlan", "plan_state_to_state"]
+
+FloatArray = NDArray[np.float64]
+
+#: Range [s] and [m] of an axis's own time and length units ``V/A`` and ``V²/A``: the closed
+#: forms square and divide velocities and accelerations, and beyond it they leave double
+#: precision (a limit of 1e-300 m/s with 1e4 m/s² has ``V²/A`` = 1e-604 m).
+UNIT_RANGE = (1e-100, 1e100)
+
+#: Relative slack [-] of a position-limit check: compared with ``excess / (1 + |limit|)``.
+POSITION_RTOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class StateToStatePlan:
+    """A planned and sampled state-to-state move (attributes as ``TrajectoryPlan``, plus these).
+
+    Attributes
+    ----------
+    profile : {"state-to-state"}
+    n : list of (float or None)
+        Periods per axis where the n-period family expresses the axis's move, else None.
+    phase_times : list of list of float, [s]
+        ``[t1, t2]`` for an n-period axis, else the boundaries between its phases.
+    phases : list of list of Phase
+    overshoot : list of bool
+        The axis leaves the segment between its start and target positions during the move.
+    position_extrema : ndarray, shape (m, 2), [m]
+        Least and greatest position of each axis until the last arrival.
+    minimum_durations : ndarray, shape (m,), [s]
+        Each axis's own minimum duration.
+    blocked_intervals : list of list of (float, float), [s]
+    synchronization_fallback : str or None
+        Why a ``phase`` request was planned with ``time`` synchronization.
+    jerk : ndarray or None
+        Samples of the jerk (third order only).
+    """
+
+    mode: str
+    synchronization: str
+    profile: str
+    current_position: FloatArray
+    target_position: FloatArray
+    current_velocity: FloatArray
+    target_velocity: FloatArray
+    n: list[float | None]
+    axis_durations: FloatArray
+    duration: float
+    phase_times: list[list[float]]
+    peak_velocity: FloatArray
+    peak_acceleration: FloatArray
+    phases: list[list[Phase]]
+    overshoot: list[bool]
+    position_extrema: FloatArray
+    minimum_durations: FloatArray
+    blocked_intervals: list[list[tuple[float, float]]]
+    synchronization_fallback: str | None
+    time: FloatArray
+    position: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
+    jerk: FloatArray | None
+    profiles: tuple[Profile, ...]
+
+
+def _per_axis(name: str, values: Sequence[float] | None, m: int, bound: float) -> FloatArray:
+    """A per-axis state list (default 0), finite and within ``±bound``."""
+    if values is None:
+        return np.zeros(m)
+    arr = np.asarray(list(values), dtype=np.float64)
+    if arr.ndim != 1 or arr.size != m:
+        raise InvalidInput(
+            f"{name} has {arr.size} values but current_position and target_position have "
+            f"{m} axes: give one per axis",
+            loc=(name,),
+        )
+    bad = np.flatnonzero(~(np.isfinite(arr) & (np.abs(arr) <= bound)))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidInput(
+            f"{name}[{i}] = {_fmt(arr[i])} must be finite with |x| <= {_fmt(bound)}",
+            loc=(name, i),
+        )
+    return arr
+
+
+def _refuse_paper_fields(**given: object) -> None:
+    for name, value in given.items():
+        if value is not None and value is not False:
+            raise InvalidInput(
+                f"{name} belongs to the n-period family (rest to rest); a state-to-state plan "
+                "(current/target velocity or acceleration, max_jerk, waypoints, "
+                "position_limits) is always minimum time within max_velocity and "
+                "max_acceleration: leave out duration, n, compare_n and clearance",
+                loc=(name,),
+            )
+
+
+def _check_targets(vf: FloatArray, vmax: FloatArray) -> None:
+    bad = np.flatnonzero(np.abs(vf) > vmax)
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidInput(
+            f"target_velocity[{i}] = {_fmt(vf[i])} m/s exceeds max_velocity[{i}] = "
+            f"{_fmt(vmax[i])} m/s: the axis could not arrive within its limits",
+            loc=("target_velocity", i),
+        )
+
+
+def _n_period(profile: Profile, v0: float, vf: float) -> tuple[float | None, list[float]]:
+    """``(n, [t1, t2])`` when the profile is an n-period trapezoid, else ``(None, boundaries)``."""
+    T = profile.total
+    kinds = profile.kinds
+    if v0 == 0.0 and vf == 0.0:
+        if T == 0.0:
+            return 2.0, [0.0, 0.0]
+        if kinds[0] == "accelerate" and kinds[-1] == "decelerate" and "brake" not in kinds:
+            t1, t3 = float(profile.duration[0]), float(profile.duration[-1])
+            if abs(t1 - t3) <= 1e-12 * T:
+                return T / t1, [t1, T - t1]
+    return None, [float(x) for x in profile.start[1:]]
+
+
+def _check_position_limits(
+    profiles: Sequence[Profile], until: float, box: tuple[FloatArray, FloatArray] | None
+) -> FloatArray:
+    """Each axis's least and greatest position until ``until`` [m]; Infeasible outside ``box``."""
+    extrema = np.empty((len(profiles), 2))
+    for i, prof in enumerate(profiles):
+        lo, t_lo, hi, t_hi = prof.extrema(until)
+        extrema[i] = lo, hi
+        if box is None:
+            continue
+        low, high = float(box[0][i]), float(box[1][i])
+        for value, t, bound, side, where in (
+            (lo, t_lo, low, "min", "below"),
+            (hi, t_hi, high, "max", "above"),
+        ):
+            excess = (bound - value) if side == "min" else (value - bound)
+            if excess > POSITION_RTOL * (1.0 + abs(bound)):
+                raise Infeasible(
+                    f"axis {i} cannot stay inside position_limits: the planned move reaches "
+                    f"{_fmt(value)} m at t = {_fmt(t)} s, {where} {side}[{i}] = {_fmt(bound)} m",
+                    loc=("position_limits", side, i),
+                )
+    return extrema
+
+
+def _check_units(vmax: FloatArray, amax: FloatArray) -> None:
+    lo, hi = UNIT_RANGE
+    for i in range(vmax.size):
+        time, length = vmax[i] / amax[i], vmax[i] * (vmax[i] / amax[i])
+        if not (lo <= time <= hi and lo <= length <= hi):
+            raise InvalidInput(
+                f"axis {i}: max_velocity[{i}] = {_fmt(vmax[i])} m/s with max_acceleration[{i}] "
+                f"= {_fmt(amax[i])} m/s² gives V/A = {_fmt(time)} s and V²/A = {_fmt(length)} "
+                f"m; both must lie within [{_fmt(lo)}, {_fmt(hi)}] for double precision",
+                loc=("max_velocity", i),
+            )
+
+
+def _position_box(
+    limits: tuple[Sequence[float], Sequence[float]] | None, c: FloatArray, g: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    if limits is None:
+        return None
+    m = c.size
+    low = _per_axis("position_limits.min", limits[0], m, cv.MAX_LENGTH)
+    high = _per_axis("position_limits.max", limits[1], m, cv.MAX_LENGTH)
+    for i in range(m):
+        if low[i] > high[i]:
+            raise InvalidInput(
+                f"position_limits: min[{i}] = {_fmt(low[i])} m is above max[{i}] = "
+                f"{_fmt(high[i])} m",
+                loc=("position_limits", "min", i),
+            )
+        for name, x in (("current_position", c[i]), ("target_position", g[i])):
+            if not low[i] <= x <= high[i]:
+                raise InvalidInput(
+                    f"{name}[{i}] = {_fmt(x)} m is outside position_limits "
+                    f"[{_fmt(low[i])}, {_fmt(high[i])}] m",
+                    loc=(name, i),
+                )
+    return low, high
+
+
+def plan_state_to_state(
+    *,
+    current_position: Sequence[float],
+    target_position: Sequence[float],
+    max_velocity: float | Sequence[float] | None,
+    max_acceleration: float | Sequence[float] | None,
+    current_velocity: Sequence[float] | None = None,
+    target_velocity: Sequence[float] | None = None,
+    position_limits: tuple[Sequence[float], Sequence[float]] | None = None,
+    synchronization: str = "phase",
+    samples: int | None = None,
+    sample_period: float | None = None,
+    at_times: Sequence[float] | None = None,
+    duration: float | None = None,
+    n: float | None = None,
+    compare_n: Sequence[float] | None = None,
+    clearance: bool = False,
+) -> StateToStatePlan:
+    """Plan and sample a time-optimal state-to-state move (rules in the module docstring).
+
+    Parameters
+    ----------
+    current_position, target_position : sequence of float, length m, [m]
+    max_velocity, max_acceleration : float or sequence of float
+        [m/s], [m/s²], one for all axes or one per axis; both required.
+    current_velocity, target_velocity : sequence of float, optional, [m/s]
+        Per axis, default 0.
+    position_limits : (sequence of float, sequence of float), optional, [m]
+        ``(min, max)`` per axis.
+    synchronization : {"phase", "time", "none"}
+    samples, sample_period, at_times
+        Sampling, see :func:`core.motion.planner.sample_times`.
+    duration, n, compare_n, clearance
+        n-period fields: refused (InvalidInput) when given.
+
+    Returns
+    -------
+    StateToStatePlan
+
+    Raises
+    ------
+    InvalidInput
+        A missing limit, lists of different lengths, a value out of range, a target velocity
+        beyond its limit, n-period fields, a position outside ``position_limits``.
+    Infeasible
+        A move that cannot stay inside ``position_limits``, or one longer than
+        ``MAX_DURATION``.
+
+    Examples
+    --------
+    >>> plan = plan_state_to_state(current_position=[0.0], target_position=[1.0],
+    ...                            current_velocity=[1.0], max_velocity=1.0,
+    ...                            max_acceleration=1.0, samples=3)
+    >>> plan.duration, plan.position[0].tolist()  # cruise at 1 m/s, then stop: 0.5 + 1
+    (1.5, [0.0, 0.71875, 1.0])
+    """
+    _refuse_paper_fields(duration=duration, n=n, compare_n=compare_n, clearance=clearance)
+    if synchronization not in ("phase", "time", "none"):
+        raise InvalidInput(
+            f"synchronization = {synchronization!r} must be one of 'phase', 'time', 'none'",
+            loc=("synchronization",),
+        )
+    c, g = _positions(current_position, target_position)
+    m = c.size
+    for name, value in (("max_velocity", max_velocity), ("max_acceleration", max_acceleration)):
+        if value is None:
+            raise InvalidInput(
+                f"a state-to-state plan needs {name}: it is the minimum time within "
+                "max_velocity and max_acceleration",
+                loc=(name,),
+            )
+    vmax = _axis_values("max_velocity", max_velocity, m, bound=cv.MAX_SPEED)
+    amax = _axis_values("max_acceleration", max_acceleration, m, bound=cv.MAX_ACCELERATION)
+    _check_units(vmax, amax)
+    v0 = _per_axis("current_velocity", current_velocity, m, cv.MAX_SPEED)
+    vf = _per_axis("target_velocity", target_velocity, m, cv.MAX_SPEED)
+    _check_targets(vf, vmax)
+    box = _position_box(position_limits, c, g)
+
+    axes = [SecondOrderAxis(*row) for row in zip(c, v0, g, vf, vmax, amax, strict=True)]
+    limits = [{"velocity": vmax[i], "acceleration": amax[i]} for i in range(m)]
+    zeros = np.zeros(m)
+    states = np.c_[g - c, v0, vf, zeros, zeros]
+    with np.errstate(all="ignore"):
+        synced = synchronize(axes, synchronization, states, limits)
+    profiles = synced.profiles
+    durations = np.array([p.total for p in profiles])
+    total = float(durations.max())
+    if not math.isfinite(total) or total > cv.MAX_DURATION:
+        i = int(np.argmax(durations))
+        raise Infeasible(
+            f"axis {i} would take {_fmt(durations[i])} s, beyond the bound of "
+            f"{_fmt(cv.MAX_DURATION)} s for a duration: raise max_velocity[{i}] = "
+            f"{_fmt(vmax[i])} m/s or max_acceleration[{i}] = {_fmt(amax[i])} m/s²",
+            loc=("max_velocity", i),
+        )
+    extrema = _check_position_limits(profiles, total, box)
+    times = sample_times(total, m, samples=samples, sample_period=sample_period, at_times=at_times)
+    ends = np.c_[g, vf, zeros]
+    position, velocity, acceleration, _ = evaluate_profiles(profiles, times, ends=ends)
+    timing = [_n_period(p, v0[i], vf[i]) for i, p in enumerate(profiles)]
+    return StateToStatePlan(
+        mode="minimum_time",
+        synchronization=synchronization,
+        profile="state-to-state",
+        current_position=c,
+        target_position=g,
+        current_velocity=v0,
+        target_velocity=vf,
+        n=[t[0] for t in timing],
+        axis_durations=durations,
+        duration=total,
+        phase_times=[t[1] for t in timing],
+        peak_velocity=np.array([_signed_peak(p.velocity, p.end[1]) for p in profiles]),
+        peak_acceleration=np.array([_signed_peak(p.acceleration, 0.0) for p in profiles]),
+        phases=[p.phases() for p in profiles],
+        overshoot=[_overshoots(p, extrema[i], c[i], g[i]) for i, p in enumerate(profiles)],
+        position_extrema=extrema,
+        minimum_durations=np.array(synced.minimum_durations),
+        blocked_intervals=synced.blocked,
+        synchronization_fallback=synced.fallback,
+        time=times,
+        position=position,
+        velocity=velocity,
+        acceleration=acceleration,
+        jerk=None,
+        profiles=tuple(profiles),
+    )
+
+
+def _signed_peak(values: FloatArray, last: float) -> float:
+    """The value of largest magnitude (the first such), with its sign."""
+    candidates = np.r_[values, last]
+    return float(candidates[int(np.argmax(np.abs(candidates)))]) + 0.0
+
+
+def _overshoots(profile: Profile, extrema: FloatArray, start: float, target: float) -> bool:
+    """The axis leaves ``[min(start, target), max(start, target)]`` before it arrives."""
+    lo, _, hi, _ = profile.extrema()
+    tol = POSITION_RTOL * (1.0 + abs(start) + abs(target))
+    return lo < min(start, target) - tol or hi > max(start, target) + tol

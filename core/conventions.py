@@ -38,6 +38,8 @@ MAX_LENGTH: Final = 1.0e6
 MAX_SPEED: Final = 1.0e3
 #: Largest acceleration accepted [m/s²] (or rad/s²).
 MAX_ACCELERATION: Final = 1.0e4
+#: Largest jerk accepted [m/s³] (or rad/s³).
+MAX_JERK: Final = 1.0e6
 #: Largest duration or handling time accepted [s].
 MAX_DURATION: Final = 1.0e6
 #: Largest number of periods of an n-period trajectory.

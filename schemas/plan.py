@@ -45,6 +45,14 @@ SignedSpeed = Annotated[
     float, Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_SPEED, le=cv.MAX_SPEED)
 ]
 AxisSpeeds = Annotated[list[SignedSpeed], Field(min_length=1, max_length=cv.MAX_AXES)]
+#: [m/s²] a signed acceleration, |a| <= 1e4
+SignedAcceleration = Annotated[
+    float,
+    Field(strict=True, allow_inf_nan=False, ge=-cv.MAX_ACCELERATION, le=cv.MAX_ACCELERATION),
+]
+AxisAccelerations = Annotated[list[SignedAcceleration], Field(min_length=1, max_length=cv.MAX_AXES)]
+#: [m/s³] a strictly positive jerk, <= 1e6
+Jerk = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=cv.MAX_JERK)]
 
 
 class PositionLimits(RequestModel):
@@ -183,6 +191,23 @@ class PlanRequest(RequestModel):
         default=None,
         description="[m/s] velocity per axis at the arrival (default 0), within max_velocity",
     )
+    current_acceleration: AxisAccelerations | None = Field(
+        default=None,
+        description="[m/s²] start acceleration per axis (default 0), with max_jerk only; "
+        "beyond max_acceleration the axis brakes first",
+    )
+    target_acceleration: AxisAccelerations | None = Field(
+        default=None,
+        description="[m/s²] acceleration per axis at the arrival (default 0), with max_jerk "
+        "only, within max_acceleration",
+    )
+    max_jerk: Jerk | Annotated[list[Jerk], Field(min_length=1, max_length=cv.MAX_AXES)] | None = (
+        Field(
+            default=None,
+            description="[m/s³] jerk limit, one number for all axes or one per axis: a "
+            "time-optimal jerk-limited S-curve (profile 'jerk-limited'), durations as ruckig's",
+        )
+    )
     position_limits: PositionLimits | None = Field(
         default=None,
         description="[m] per axis min/max: every instant of the move stays inside, or a 422 "
@@ -246,6 +271,11 @@ class PlanSamples(ResponseModel):
     acceleration: list[list[float]] = Field(
         description="[m/s²] acceleration[axis][k]; at a phase boundary the value of the phase "
         "that starts there, -a at the arrival itself, 0 afterwards"
+    )
+    jerk: list[list[float]] | None = Field(
+        default=None,
+        description="[m/s³] jerk[axis][k], with max_jerk only (at a phase boundary the value "
+        "of the phase that starts there)",
     )
 
 
@@ -327,7 +357,7 @@ class PlanResponse(RecordedResponse):
         default="n-period",
         description="'n-period': the paper's rest-to-rest family (the default; the fields "
         "below are then absent); 'state-to-state': time-optimal and acceleration-limited from "
-        "any state to any state",
+        "any state to any state; 'jerk-limited': the same with max_jerk (S-curves)",
     )
     phases: list[list[PlanPhase]] | None = Field(
         default=None, description="state-to-state: per axis, its phases in order"

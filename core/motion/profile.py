@@ -9,10 +9,10 @@ A profile is a list of phases; phase ``k`` starts at ``start[k]`` in the state
 A second-order (acceleration-limited) profile has ``j = 0`` everywhere and an acceleration that
 jumps between phases; a third-order (jerk-limited) one is continuous in acceleration. Position and
 velocity are continuous in both. At a phase boundary the acceleration is that of the phase that
-starts there (right-continuous); at the arrival itself it is the last phase's; past the arrival
-the axis goes on from its end state with constant acceleration (ruckig's convention; 0 for a
-second-order profile, so an axis that arrives at rest holds its target). Units: see
-``core.conventions``.
+starts there (right-continuous); at the arrival itself it is the last phase's. Past its arrival
+an axis goes on at its target velocity with no acceleration (an axis that arrives at rest holds
+its target; ruckig would keep the target acceleration, which leaves the velocity limit sooner
+or later). Units: see ``core.conventions``.
 
 Each phase also carries its ``kind`` and the ``limit`` that binds in it:
 
@@ -122,9 +122,9 @@ class Profile:
     def extrema(self, until: float | None = None) -> tuple[float, float, float, float]:
         """Least and greatest position and when: ``(p_min, t_min, p_max, t_max)``, [m] and [s].
 
-        Over ``[0, until]`` (default: the arrival); past the arrival the axis goes on from its
-        end state (module docstring). The candidates are the phase boundaries, both ends and
-        every instant where the velocity is 0 inside a phase.
+        Over ``[0, until]`` (default: the arrival); past the arrival the axis goes on at its
+        target velocity (module docstring). The candidates are the phase boundaries, both ends
+        and every instant where the velocity is 0 inside a phase.
         """
         end = self.total if until is None else max(float(until), self.total)
         times = [*self.start.tolist(), self.total, end]
@@ -133,10 +133,6 @@ class Profile:
             for tau in _quadratic_roots(self.jerk[k] / 2.0, self.acceleration[k], self.velocity[k]):
                 if 0.0 < tau < self.duration[k]:
                     times.append(float(self.start[k] + tau))
-        if self.end[2] != 0.0:
-            tau = -self.end[1] / self.end[2]
-            if 0.0 < tau < end - self.total:
-                times.append(self.total + tau)
         t = np.array(times)
         p = evaluate_profiles([self], t)[0][0]
         lo, hi = int(np.argmin(p)), int(np.argmax(p))
@@ -251,9 +247,9 @@ def _evaluate(start, table, total, end, times):
     after = t >= total[:, None]
     arrived = t == total[:, None]
     tau = t - total[:, None]
-    pe, ve, ae = end[:, 0:1], end[:, 1:2], end[:, 2:3]
-    np.copyto(position, pe + tau * (ve + tau * ae / 2.0), where=after)
-    np.copyto(velocity, ve + tau * ae, where=after)
-    np.copyto(acceleration, np.broadcast_to(ae, after.shape), where=after & ~arrived)
+    pe, ve = end[:, 0:1], end[:, 1:2]
+    np.copyto(position, pe + tau * ve, where=after)
+    np.copyto(velocity, np.broadcast_to(ve, after.shape), where=after)
+    np.copyto(acceleration, 0.0, where=after & ~arrived)
     np.copyto(jerk, 0.0, where=after & ~arrived)
     return position + 0.0, velocity + 0.0, acceleration + 0.0, jerk + 0.0

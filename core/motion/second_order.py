@@ -44,6 +44,7 @@ import itertools
 import math
 from dataclasses import dataclass
 
+from core.errors import Infeasible
 from core.motion.profile import Profile, profile_from_phases
 
 __all__ = ["SecondOrderAxis", "cruise_velocity", "extremal_durations"]
@@ -221,7 +222,10 @@ class SecondOrderAxis:
         """The minimum duration and the blocked intervals ``(left, right)``, open, [s]."""
         durations = self.extremal()
         if not durations:
-            raise AssertionError(f"no extremal profile for {self}")  # ruled out by the math
+            raise Infeasible(
+                "no time-optimal profile: its start, target and limits differ by more than "
+                "double precision resolves"
+            )
         blocked = [
             (a, b) for a, b in itertools.pairwise(durations) if not self.feasible(0.5 * (a + b))
         ]

@@ -3,7 +3,8 @@
 The n-period family (``core.motion.planner``) moves rest to rest; this module plans from any
 state to any state, time-optimally, with ruckig's vocabulary and synchronizations
 (``core.motion.synchronize``): second order (``core.motion.second_order``, ``max_velocity`` and
-``max_acceleration``). Units: see ``core.conventions``.
+``max_acceleration``) or, with ``max_jerk``, third order (``core.motion.third_order``, S-curves).
+Units: see ``core.conventions``.
 
 What the request may combine (anything else is :class:`~core.errors.InvalidInput`):
 
@@ -11,6 +12,11 @@ What the request may combine (anything else is :class:`~core.errors.InvalidInput
 - ``current_velocity``/``target_velocity`` default to 0 per axis. A start speed beyond
   ``max_velocity`` is allowed: the axis brakes first (phase kind ``brake``). A target speed
   beyond it is :class:`~core.errors.InvalidInput`: the axis could never arrive within its limits.
+- ``current_acceleration``/``target_acceleration`` (default 0) need ``max_jerk``: without a jerk
+  limit the acceleration jumps freely and a start or target acceleration means nothing. A start
+  acceleration beyond ``max_acceleration`` brakes first; a target one beyond it, or a target
+  state the limits cannot arrive in (``|vf - af·|af|/(2·max_jerk)| > max_velocity``: coming
+  into it the velocity must have been beyond the limit), is :class:`~core.errors.InvalidInput`.
 - ``duration`` and ``n`` belong to the n-period family and are refused here, as is
   ``compare_n`` (what they would mean for a move that does not start or end at rest is not
   the paper's family) and ``clearance`` (it checks n-period plans).
@@ -38,6 +44,7 @@ from core.motion.planner import _axis_values, _fmt, _positions, sample_times
 from core.motion.profile import Phase, Profile, evaluate_profiles
 from core.motion.second_order import SecondOrderAxis
 from core.motion.synchronize import synchronize
+from core.motion.third_order import ThirdOrderAxis
 
 __all__ = ["StateToStatePlan", "plan_state_to_state"]
 
@@ -148,6 +155,28 @@ def _check_targets(vf: FloatArray, vmax: FloatArray) -> None:
         )
 
 
+def _check_target_accelerations(
+    vf: FloatArray, af: FloatArray, vmax: FloatArray, amax: FloatArray, jmax: FloatArray
+) -> None:
+    for i in range(vf.size):
+        if abs(af[i]) > amax[i]:
+            raise InvalidInput(
+                f"target_acceleration[{i}] = {_fmt(af[i])} m/s² exceeds max_acceleration[{i}] "
+                f"= {_fmt(amax[i])} m/s²: the axis could not arrive within its limits",
+                loc=("target_acceleration", i),
+            )
+        # the velocity where the acceleration was last 0 before the arrival
+        before = vf[i] - af[i] * abs(af[i]) / (2.0 * jmax[i])
+        if abs(before) > vmax[i] * (1.0 + 1e-12):
+            raise InvalidInput(
+                f"target_velocity[{i}] = {_fmt(vf[i])} m/s with target_acceleration[{i}] = "
+                f"{_fmt(af[i])} m/s² cannot be arrived in: at max_jerk[{i}] = {_fmt(jmax[i])} "
+                f"m/s³ the velocity must have been {_fmt(before)} m/s before, beyond "
+                f"max_velocity[{i}] = {_fmt(vmax[i])} m/s",
+                loc=("target_acceleration", i),
+            )
+
+
 def _n_period(profile: Profile, v0: float, vf: float) -> tuple[float | None, list[float]]:
     """``(n, [t1, t2])`` when the profile is an n-period trapezoid, else ``(None, boundaries)``."""
     T = profile.total
@@ -187,10 +216,17 @@ def _check_position_limits(
     return extrema
 
 
-def _check_units(vmax: FloatArray, amax: FloatArray) -> None:
+def _check_units(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None) -> None:
     lo, hi = UNIT_RANGE
     for i in range(vmax.size):
         time, length = vmax[i] / amax[i], vmax[i] * (vmax[i] / amax[i])
+        if jmax is not None and not lo <= amax[i] / jmax[i] <= hi:
+            raise InvalidInput(
+                f"axis {i}: max_acceleration[{i}] = {_fmt(amax[i])} m/s² with max_jerk[{i}] = "
+                f"{_fmt(jmax[i])} m/s³ gives A/J = {_fmt(amax[i] / jmax[i])} s, outside "
+                f"[{_fmt(lo)}, {_fmt(hi)}] for double precision",
+                loc=("max_jerk", i),
+            )
         if not (lo <= time <= hi and lo <= length <= hi):
             raise InvalidInput(
                 f"axis {i}: max_velocity[{i}] = {_fmt(vmax[i])} m/s with max_acceleration[{i}] "
@@ -233,6 +269,9 @@ def plan_state_to_state(
     max_acceleration: float | Sequence[float] | None,
     current_velocity: Sequence[float] | None = None,
     target_velocity: Sequence[float] | None = None,
+    current_acceleration: Sequence[float] | None = None,
+    target_acceleration: Sequence[float] | None = None,
+    max_jerk: float | Sequence[float] | None = None,
     position_limits: tuple[Sequence[float], Sequence[float]] | None = None,
     synchronization: str = "phase",
     samples: int | None = None,
@@ -252,6 +291,10 @@ def plan_state_to_state(
         [m/s], [m/s²], one for all axes or one per axis; both required.
     current_velocity, target_velocity : sequence of float, optional, [m/s]
         Per axis, default 0.
+    current_acceleration, target_acceleration : sequence of float, optional, [m/s²]
+        Per axis, default 0; only with ``max_jerk``.
+    max_jerk : float or sequence of float, optional, [m/s³]
+        One for all axes or one per axis: a jerk-limited (third-order) plan.
     position_limits : (sequence of float, sequence of float), optional, [m]
         ``(min, max)`` per axis.
     synchronization : {"phase", "time", "none"}
@@ -298,18 +341,42 @@ def plan_state_to_state(
             )
     vmax = _axis_values("max_velocity", max_velocity, m, bound=cv.MAX_SPEED)
     amax = _axis_values("max_acceleration", max_acceleration, m, bound=cv.MAX_ACCELERATION)
-    _check_units(vmax, amax)
+    jmax = None if max_jerk is None else _axis_values("max_jerk", max_jerk, m, bound=cv.MAX_JERK)
+    _check_units(vmax, amax, jmax)
     v0 = _per_axis("current_velocity", current_velocity, m, cv.MAX_SPEED)
     vf = _per_axis("target_velocity", target_velocity, m, cv.MAX_SPEED)
     _check_targets(vf, vmax)
     box = _position_box(position_limits, c, g)
-
-    axes = [SecondOrderAxis(*row) for row in zip(c, v0, g, vf, vmax, amax, strict=True)]
-    limits = [{"velocity": vmax[i], "acceleration": amax[i]} for i in range(m)]
-    zeros = np.zeros(m)
-    states = np.c_[g - c, v0, vf, zeros, zeros]
+    if jmax is None:
+        for name, value in (
+            ("current_acceleration", current_acceleration),
+            ("target_acceleration", target_acceleration),
+        ):
+            if value is not None:
+                raise InvalidInput(
+                    f"{name} needs max_jerk: without a jerk limit the acceleration jumps "
+                    "freely, so a start or target acceleration has no meaning",
+                    loc=(name,),
+                )
+        a0 = af = np.zeros(m)
+        axes = [SecondOrderAxis(*row) for row in zip(c, v0, g, vf, vmax, amax, strict=True)]
+        limits = [{"velocity": vmax[i], "acceleration": amax[i]} for i in range(m)]
+    else:
+        a0 = _per_axis("current_acceleration", current_acceleration, m, cv.MAX_ACCELERATION)
+        af = _per_axis("target_acceleration", target_acceleration, m, cv.MAX_ACCELERATION)
+        _check_target_accelerations(vf, af, vmax, amax, jmax)
+        rows = zip(c, v0, a0, g, vf, af, vmax, amax, jmax, strict=True)
+        axes = [ThirdOrderAxis(*row) for row in rows]
+        limits = [{"velocity": vmax[i], "acceleration": amax[i], "jerk": jmax[i]} for i in range(m)]
+    states = np.c_[g - c, v0, vf, a0, af]
     with np.errstate(all="ignore"):
-        synced = synchronize(axes, synchronization, states, limits)
+        timings = []
+        for i, axis in enumerate(axes):
+            try:
+                timings.append(axis.timing())
+            except Infeasible as err:
+                raise Infeasible(f"axis {i}: {err.message}", loc=("max_velocity", i)) from None
+        synced = synchronize(axes, synchronization, states, limits, timings)
     profiles = synced.profiles
     durations = np.array([p.total for p in profiles])
     total = float(durations.max())
@@ -323,13 +390,13 @@ def plan_state_to_state(
         )
     extrema = _check_position_limits(profiles, total, box)
     times = sample_times(total, m, samples=samples, sample_period=sample_period, at_times=at_times)
-    ends = np.c_[g, vf, zeros]
-    position, velocity, acceleration, _ = evaluate_profiles(profiles, times, ends=ends)
+    ends = np.c_[g, vf, af]
+    position, velocity, acceleration, jerk = evaluate_profiles(profiles, times, ends=ends)
     timing = [_n_period(p, v0[i], vf[i]) for i, p in enumerate(profiles)]
     return StateToStatePlan(
         mode="minimum_time",
         synchronization=synchronization,
-        profile="state-to-state",
+        profile="state-to-state" if max_jerk is None else "jerk-limited",
         current_position=c,
         target_position=g,
         current_velocity=v0,
@@ -350,7 +417,7 @@ def plan_state_to_state(
         position=position,
         velocity=velocity,
         acceleration=acceleration,
-        jerk=None,
+        jerk=None if max_jerk is None else jerk,
         profiles=tuple(profiles),
     )
 

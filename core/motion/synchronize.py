@@ -152,6 +152,7 @@ def synchronize(
     synchronization: str,
     states: np.ndarray,
     limits: Sequence[dict[str, float]],
+    timings: Sequence[tuple[float, list[tuple[float, float]]]],
 ) -> Synchronized:
     """Profiles of every axis under ``synchronization`` (module docstring).
 
@@ -165,8 +166,10 @@ def synchronize(
         acceleration (for the collinearity test of ``phase``).
     limits : sequence of dict
         Per axis ``{"velocity": V, "acceleration": A[, "jerk": J]}``.
+    timings : sequence of (float, list of (float, float))
+        Per axis ``axis.timing()``.
     """
-    timings = [axis.timing() for axis in axes]
+    timings = list(timings)
     minimum = [t for t, _ in timings]
     blocked = [b for _, b in timings]
     if synchronization == "none":

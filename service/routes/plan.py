@@ -104,7 +104,14 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
 
 
 #: Request fields that ask for a state-to-state plan instead of the n-period family.
-STATE_TO_STATE_FIELDS = ("current_velocity", "target_velocity", "position_limits")
+STATE_TO_STATE_FIELDS = (
+    "current_velocity",
+    "target_velocity",
+    "current_acceleration",
+    "target_acceleration",
+    "max_jerk",
+    "position_limits",
+)
 
 
 def _is_state_to_state(body: PlanRequest) -> bool:
@@ -122,6 +129,9 @@ def _state_to_state(body: PlanRequest, axes: _Axes) -> StateToStatePlan:
         max_acceleration=axes.max_acceleration,
         current_velocity=body.current_velocity,
         target_velocity=body.target_velocity,
+        current_acceleration=body.current_acceleration,
+        target_acceleration=body.target_acceleration,
+        max_jerk=body.max_jerk,
         position_limits=None if limits is None else (limits.min, limits.max),
         synchronization=body.synchronization,
         samples=body.samples,
@@ -137,6 +147,14 @@ def _state_to_state(body: PlanRequest, axes: _Axes) -> StateToStatePlan:
 def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
     """The ``PlanResponse`` body of a state-to-state plan (same encoding as :func:`_payload`)."""
     c = np.ascontiguousarray
+    samples = {
+        "time": c(plan.time),
+        "position": c(plan.position),
+        "velocity": c(plan.velocity),
+        "acceleration": c(plan.acceleration),
+    }
+    if plan.jerk is not None:
+        samples["jerk"] = c(plan.jerk)
     return {
         "mode": plan.mode,
         "synchronization": plan.synchronization,
@@ -150,12 +168,7 @@ def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
         "peak_acceleration": c(plan.peak_acceleration),
         "axes": None,
         "clearance": None,
-        "samples": {
-            "time": c(plan.time),
-            "position": c(plan.position),
-            "velocity": c(plan.velocity),
-            "acceleration": c(plan.acceleration),
-        },
+        "samples": samples,
         "alternatives": None,
         "profile": plan.profile,
         "phases": [[dataclasses.asdict(ph) for ph in axis] for axis in plan.phases],

@@ -135,3 +135,46 @@ def test_bad_state_to_state_input_is_a_422_naming_the_field(client, extra, loc, 
     entry = error(client, body)
     assert entry["loc"][1 : 1 + len(loc)] == loc, entry
     assert words in entry["msg"], entry["msg"]
+
+
+JERK = {
+    "current_position": [0.0, 0.0],
+    "target_position": [2.0, -1.0],
+    "current_velocity": [0.5, 0.0],
+    "current_acceleration": [0.5, 0.0],
+    "target_velocity": [0.0, -0.2],
+    "max_velocity": 1.0,
+    "max_acceleration": 1.0,
+    "max_jerk": [2.0, 4.0],
+    "synchronization": "time",
+    "samples": 201,
+}
+
+
+def test_jerk_limited_plan_samples_the_jerk(client) -> None:
+    data = ok(client, JERK)
+    assert data["profile"] == "jerk-limited"
+    jerk = data["samples"]["jerk"]
+    assert len(jerk) == 2 and max(map(abs, jerk[0])) <= 2.0 and max(map(abs, jerk[1])) <= 4.0
+    assert data["samples"]["acceleration"][0][0] == 0.5  # the start acceleration
+    kinds = {ph["kind"] for axis in data["phases"] for ph in axis}
+    assert "jerk" in kinds and {ph["limit"] for ph in data["phases"][0]} & {"jerk"}
+    assert data["samples"]["position"][1][-1] == -1.0
+    assert data["samples"]["velocity"][1][-1] == -0.2
+
+
+@pytest.mark.parametrize(
+    "extra, loc, words",
+    [
+        ({"max_jerk": 0.0}, ["max_jerk"], "greater than 0"),
+        ({"max_jerk": -2.0}, ["max_jerk"], "greater than 0"),
+        ({"max_jerk": [1.0, 2.0, 3.0]}, ["max_jerk"], "has 3 values"),
+        ({"target_acceleration": [0.0, 2.0]}, ["target_acceleration", 1], "exceeds"),
+        ({"max_jerk": None}, ["current_acceleration"], "needs max_jerk"),
+    ],
+)
+def test_bad_jerk_input_is_a_422_naming_the_field(client, extra, loc, words) -> None:
+    body = {k: v for k, v in {**JERK, **extra}.items() if v is not None}
+    entry = error(client, body)
+    assert entry["loc"][1 : 1 + len(loc)] == loc, entry
+    assert words in entry["msg"], entry["msg"]

@@ -35,6 +35,8 @@ from schemas.warehouse import Location
 
 #: Most entries of ``compare_n`` (the paper's family is 2..10).
 MAX_COMPARE_N = 100
+#: Most intermediate waypoints (``core.motion.inputs.MAX_WAYPOINTS``).
+MAX_WAYPOINTS = 1000
 
 #: [-] number of periods of the n-period profile, 2 <= n <= 1e6 (any real number)
 Periods = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=2.0, le=cv.MAX_PERIODS)]
@@ -208,6 +210,14 @@ class PlanRequest(RequestModel):
             "time-optimal jerk-limited S-curve (profile 'jerk-limited'), durations as ruckig's",
         )
     )
+    waypoints: Annotated[list[AxisList], Field(min_length=1, max_length=MAX_WAYPOINTS)] | None = (
+        Field(
+            default=None,
+            description="[m] up to 1,000 intermediate positions (one list per waypoint, one value "
+            "per axis) passed in order without stopping; the planner chooses each waypoint's "
+            "velocity (response 'waypoints'), the move is never slower than stopping at each",
+        )
+    )
     position_limits: PositionLimits | None = Field(
         default=None,
         description="[m] per axis min/max: every instant of the move stays inside, or a 422 "
@@ -298,6 +308,14 @@ class PlanPhase(ResponseModel):
     )
 
 
+class PlanWaypoint(ResponseModel):
+    """One waypoint as the move passes it."""
+
+    time: float = Field(description="[s] when every axis is at the waypoint")
+    position: list[float] = Field(description="[m] the waypoint, per axis")
+    velocity: list[float] = Field(description="[m/s] the velocity chosen there, per axis")
+
+
 class PlanAlternative(ResponseModel):
     """One member of the ``compare_n`` family."""
 
@@ -380,6 +398,9 @@ class PlanResponse(RecordedResponse):
         description="[s] state-to-state: per axis, the open intervals of durations it cannot "
         "take (with a target velocity an axis may arrive in 2 s or in 5 s but not in 3 s); "
         "synchronization 'time' avoids them",
+    )
+    waypoints: list[PlanWaypoint] | None = Field(
+        default=None, description="with waypoints: each as passed, in order"
     )
     synchronization_fallback: str | None = Field(
         default=None,

@@ -39,7 +39,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PHASE_KINDS", "Phase", "Profile", "evaluate_profiles", "profile_from_phases"]
+__all__ = [
+    "PHASE_KINDS",
+    "Phase",
+    "Profile",
+    "concatenate",
+    "evaluate_profiles",
+    "profile_from_phases",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -193,6 +200,23 @@ def profile_from_phases(
         tuple(ph[4] for ph in kept),
         np.array([p, v, end_a]),
         t if total is None else float(total),
+    )
+
+
+def concatenate(parts: Sequence[Profile]) -> Profile:
+    """One profile of ``parts`` played one after the other (each starts where the last ends)."""
+    offsets = np.cumsum([0.0] + [p.total for p in parts[:-1]])
+    return Profile(
+        np.concatenate([p.start + t for p, t in zip(parts, offsets, strict=True)]),
+        np.concatenate([p.duration for p in parts]),
+        np.concatenate([p.position for p in parts]),
+        np.concatenate([p.velocity for p in parts]),
+        np.concatenate([p.acceleration for p in parts]),
+        np.concatenate([p.jerk for p in parts]),
+        tuple(k for p in parts for k in p.kinds),
+        tuple(x for p in parts for x in p.limits),
+        parts[-1].end,
+        float(offsets[-1] + parts[-1].total),
     )
 
 

@@ -40,20 +40,25 @@ from numpy.typing import NDArray
 
 from core import conventions as cv
 from core.errors import Infeasible, InvalidInput
+from core.motion.inputs import (
+    check_target_accelerations,
+    check_targets,
+    check_units,
+    per_axis,
+    position_box,
+    refuse_paper_fields,
+    waypoint_points,
+)
 from core.motion.planner import _axis_values, _fmt, _positions, sample_times
 from core.motion.profile import Phase, Profile, evaluate_profiles
 from core.motion.second_order import SecondOrderAxis
 from core.motion.synchronize import synchronize
 from core.motion.third_order import ThirdOrderAxis
+from core.motion.waypoints import Passage, plan_waypoints
 
 __all__ = ["StateToStatePlan", "plan_state_to_state"]
 
 FloatArray = NDArray[np.float64]
-
-#: Range [s] and [m] of an axis's own time and length units ``V/A`` and ``V²/A``: the closed
-#: forms square and divide velocities and accelerations, and beyond it they leave double
-#: precision (a limit of 1e-300 m/s with 1e4 m/s² has ``V²/A`` = 1e-604 m).
-UNIT_RANGE = (1e-100, 1e100)
 
 #: Relative slack [-] of a position-limit check: compared with ``excess / (1 + |limit|)``.
 POSITION_RTOL = 1e-9
@@ -75,9 +80,12 @@ class StateToStatePlan:
         The axis leaves the segment between its start and target positions during the move.
     position_extrema : ndarray, shape (m, 2), [m]
         Least and greatest position of each axis until the last arrival.
-    minimum_durations : ndarray, shape (m,), [s]
-        Each axis's own minimum duration.
-    blocked_intervals : list of list of (float, float), [s]
+    minimum_durations : ndarray, shape (m,), or None, [s]
+        Each axis's own minimum duration (None with waypoints).
+    blocked_intervals : list of list of (float, float), or None, [s]
+        Per axis, the durations it cannot take (None with waypoints).
+    waypoints : list of Passage or None
+        Each waypoint's time, position and chosen velocity, in order.
     synchronization_fallback : str or None
         Why a ``phase`` request was planned with ``time`` synchronization.
     jerk : ndarray or None
@@ -100,81 +108,16 @@ class StateToStatePlan:
     phases: list[list[Phase]]
     overshoot: list[bool]
     position_extrema: FloatArray
-    minimum_durations: FloatArray
-    blocked_intervals: list[list[tuple[float, float]]]
+    minimum_durations: FloatArray | None
+    blocked_intervals: list[list[tuple[float, float]]] | None
     synchronization_fallback: str | None
+    waypoints: list[Passage] | None
     time: FloatArray
     position: FloatArray
     velocity: FloatArray
     acceleration: FloatArray
     jerk: FloatArray | None
     profiles: tuple[Profile, ...]
-
-
-def _per_axis(name: str, values: Sequence[float] | None, m: int, bound: float) -> FloatArray:
-    """A per-axis state list (default 0), finite and within ``±bound``."""
-    if values is None:
-        return np.zeros(m)
-    arr = np.asarray(list(values), dtype=np.float64)
-    if arr.ndim != 1 or arr.size != m:
-        raise InvalidInput(
-            f"{name} has {arr.size} values but current_position and target_position have "
-            f"{m} axes: give one per axis",
-            loc=(name,),
-        )
-    bad = np.flatnonzero(~(np.isfinite(arr) & (np.abs(arr) <= bound)))
-    if bad.size:
-        i = int(bad[0])
-        raise InvalidInput(
-            f"{name}[{i}] = {_fmt(arr[i])} must be finite with |x| <= {_fmt(bound)}",
-            loc=(name, i),
-        )
-    return arr
-
-
-def _refuse_paper_fields(**given: object) -> None:
-    for name, value in given.items():
-        if value is not None and value is not False:
-            raise InvalidInput(
-                f"{name} belongs to the n-period family (rest to rest); a state-to-state plan "
-                "(current/target velocity or acceleration, max_jerk, waypoints, "
-                "position_limits) is always minimum time within max_velocity and "
-                "max_acceleration: leave out duration, n, compare_n and clearance",
-                loc=(name,),
-            )
-
-
-def _check_targets(vf: FloatArray, vmax: FloatArray) -> None:
-    bad = np.flatnonzero(np.abs(vf) > vmax)
-    if bad.size:
-        i = int(bad[0])
-        raise InvalidInput(
-            f"target_velocity[{i}] = {_fmt(vf[i])} m/s exceeds max_velocity[{i}] = "
-            f"{_fmt(vmax[i])} m/s: the axis could not arrive within its limits",
-            loc=("target_velocity", i),
-        )
-
-
-def _check_target_accelerations(
-    vf: FloatArray, af: FloatArray, vmax: FloatArray, amax: FloatArray, jmax: FloatArray
-) -> None:
-    for i in range(vf.size):
-        if abs(af[i]) > amax[i]:
-            raise InvalidInput(
-                f"target_acceleration[{i}] = {_fmt(af[i])} m/s² exceeds max_acceleration[{i}] "
-                f"= {_fmt(amax[i])} m/s²: the axis could not arrive within its limits",
-                loc=("target_acceleration", i),
-            )
-        # the velocity where the acceleration was last 0 before the arrival
-        before = vf[i] - af[i] * abs(af[i]) / (2.0 * jmax[i])
-        if abs(before) > vmax[i] * (1.0 + 1e-12):
-            raise InvalidInput(
-                f"target_velocity[{i}] = {_fmt(vf[i])} m/s with target_acceleration[{i}] = "
-                f"{_fmt(af[i])} m/s² cannot be arrived in: at max_jerk[{i}] = {_fmt(jmax[i])} "
-                f"m/s³ the velocity must have been {_fmt(before)} m/s before, beyond "
-                f"max_velocity[{i}] = {_fmt(vmax[i])} m/s",
-                loc=("target_acceleration", i),
-            )
 
 
 def _n_period(profile: Profile, v0: float, vf: float) -> tuple[float | None, list[float]]:
@@ -216,49 +159,34 @@ def _check_position_limits(
     return extrema
 
 
-def _check_units(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None) -> None:
-    lo, hi = UNIT_RANGE
-    for i in range(vmax.size):
-        time, length = vmax[i] / amax[i], vmax[i] * (vmax[i] / amax[i])
-        if jmax is not None and not lo <= amax[i] / jmax[i] <= hi:
-            raise InvalidInput(
-                f"axis {i}: max_acceleration[{i}] = {_fmt(amax[i])} m/s² with max_jerk[{i}] = "
-                f"{_fmt(jmax[i])} m/s³ gives A/J = {_fmt(amax[i] / jmax[i])} s, outside "
-                f"[{_fmt(lo)}, {_fmt(hi)}] for double precision",
-                loc=("max_jerk", i),
-            )
-        if not (lo <= time <= hi and lo <= length <= hi):
-            raise InvalidInput(
-                f"axis {i}: max_velocity[{i}] = {_fmt(vmax[i])} m/s with max_acceleration[{i}] "
-                f"= {_fmt(amax[i])} m/s² gives V/A = {_fmt(time)} s and V²/A = {_fmt(length)} "
-                f"m; both must lie within [{_fmt(lo)}, {_fmt(hi)}] for double precision",
-                loc=("max_velocity", i),
-            )
+def _axis_factory(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None):
+    """``make(i, p0, v0, a0, pf, vf, af)`` -> axis ``i``'s problem (second or third order)."""
+    if jmax is None:
+        return lambda i, p0, v0, a0, pf, vf, af: SecondOrderAxis(p0, v0, pf, vf, vmax[i], amax[i])
+    return lambda i, p0, v0, a0, pf, vf, af: ThirdOrderAxis(
+        p0, v0, a0, pf, vf, af, vmax[i], amax[i], jmax[i]
+    )
 
 
-def _position_box(
-    limits: tuple[Sequence[float], Sequence[float]] | None, c: FloatArray, g: FloatArray
-) -> tuple[FloatArray, FloatArray] | None:
-    if limits is None:
-        return None
-    m = c.size
-    low = _per_axis("position_limits.min", limits[0], m, cv.MAX_LENGTH)
-    high = _per_axis("position_limits.max", limits[1], m, cv.MAX_LENGTH)
-    for i in range(m):
-        if low[i] > high[i]:
-            raise InvalidInput(
-                f"position_limits: min[{i}] = {_fmt(low[i])} m is above max[{i}] = "
-                f"{_fmt(high[i])} m",
-                loc=("position_limits", "min", i),
-            )
-        for name, x in (("current_position", c[i]), ("target_position", g[i])):
-            if not low[i] <= x <= high[i]:
-                raise InvalidInput(
-                    f"{name}[{i}] = {_fmt(x)} m is outside position_limits "
-                    f"[{_fmt(low[i])}, {_fmt(high[i])}] m",
-                    loc=(name, i),
-                )
-    return low, high
+def _timings(axes: Sequence) -> list:
+    out = []
+    for i, axis in enumerate(axes):
+        try:
+            out.append(axis.timing())
+        except Infeasible as err:
+            raise Infeasible(f"axis {i}: {err.message}", loc=("max_velocity", i)) from None
+    return out
+
+
+def _inside(profiles: Sequence[Profile], box: tuple[FloatArray, FloatArray] | None) -> bool:
+    if box is None:
+        return True
+    for i, prof in enumerate(profiles):
+        lo, _, hi, _ = prof.extrema()
+        slack = POSITION_RTOL * (1.0 + abs(box[0][i]) + abs(box[1][i]))
+        if lo < box[0][i] - slack or hi > box[1][i] + slack:
+            return False
+    return True
 
 
 def plan_state_to_state(
@@ -273,6 +201,7 @@ def plan_state_to_state(
     target_acceleration: Sequence[float] | None = None,
     max_jerk: float | Sequence[float] | None = None,
     position_limits: tuple[Sequence[float], Sequence[float]] | None = None,
+    waypoints: Sequence[Sequence[float]] | None = None,
     synchronization: str = "phase",
     samples: int | None = None,
     sample_period: float | None = None,
@@ -297,6 +226,9 @@ def plan_state_to_state(
         One for all axes or one per axis: a jerk-limited (third-order) plan.
     position_limits : (sequence of float, sequence of float), optional, [m]
         ``(min, max)`` per axis.
+    waypoints : sequence of sequence of float, optional, [m]
+        Up to ``MAX_WAYPOINTS`` intermediate positions, passed without stopping
+        (:mod:`core.motion.waypoints`).
     synchronization : {"phase", "time", "none"}
     samples, sample_period, at_times
         Sampling, see :func:`core.motion.planner.sample_times`.
@@ -324,7 +256,7 @@ def plan_state_to_state(
     >>> plan.duration, plan.position[0].tolist()  # cruise at 1 m/s, then stop: 0.5 + 1
     (1.5, [0.0, 0.71875, 1.0])
     """
-    _refuse_paper_fields(duration=duration, n=n, compare_n=compare_n, clearance=clearance)
+    refuse_paper_fields(duration=duration, n=n, compare_n=compare_n, clearance=clearance)
     if synchronization not in ("phase", "time", "none"):
         raise InvalidInput(
             f"synchronization = {synchronization!r} must be one of 'phase', 'time', 'none'",
@@ -342,11 +274,11 @@ def plan_state_to_state(
     vmax = _axis_values("max_velocity", max_velocity, m, bound=cv.MAX_SPEED)
     amax = _axis_values("max_acceleration", max_acceleration, m, bound=cv.MAX_ACCELERATION)
     jmax = None if max_jerk is None else _axis_values("max_jerk", max_jerk, m, bound=cv.MAX_JERK)
-    _check_units(vmax, amax, jmax)
-    v0 = _per_axis("current_velocity", current_velocity, m, cv.MAX_SPEED)
-    vf = _per_axis("target_velocity", target_velocity, m, cv.MAX_SPEED)
-    _check_targets(vf, vmax)
-    box = _position_box(position_limits, c, g)
+    check_units(vmax, amax, jmax)
+    v0 = per_axis("current_velocity", current_velocity, m, cv.MAX_SPEED)
+    vf = per_axis("target_velocity", target_velocity, m, cv.MAX_SPEED)
+    check_targets(vf, vmax)
+    box = position_box(position_limits, c, g)
     if jmax is None:
         for name, value in (
             ("current_acceleration", current_acceleration),
@@ -359,25 +291,43 @@ def plan_state_to_state(
                     loc=(name,),
                 )
         a0 = af = np.zeros(m)
-        axes = [SecondOrderAxis(*row) for row in zip(c, v0, g, vf, vmax, amax, strict=True)]
         limits = [{"velocity": vmax[i], "acceleration": amax[i]} for i in range(m)]
     else:
-        a0 = _per_axis("current_acceleration", current_acceleration, m, cv.MAX_ACCELERATION)
-        af = _per_axis("target_acceleration", target_acceleration, m, cv.MAX_ACCELERATION)
-        _check_target_accelerations(vf, af, vmax, amax, jmax)
-        rows = zip(c, v0, a0, g, vf, af, vmax, amax, jmax, strict=True)
-        axes = [ThirdOrderAxis(*row) for row in rows]
+        a0 = per_axis("current_acceleration", current_acceleration, m, cv.MAX_ACCELERATION)
+        af = per_axis("target_acceleration", target_acceleration, m, cv.MAX_ACCELERATION)
+        check_target_accelerations(vf, af, vmax, amax, jmax)
         limits = [{"velocity": vmax[i], "acceleration": amax[i], "jerk": jmax[i]} for i in range(m)]
-    states = np.c_[g - c, v0, vf, a0, af]
+    make = _axis_factory(vmax, amax, jmax)
+    points = waypoint_points(waypoints, c, g, box)
+    if points is not None and synchronization == "none":
+        raise InvalidInput(
+            "waypoints need every axis to pass each waypoint at the same instant: use "
+            "synchronization 'time' or 'phase', not 'none'",
+            loc=("synchronization",),
+        )
     with np.errstate(all="ignore"):
-        timings = []
-        for i, axis in enumerate(axes):
-            try:
-                timings.append(axis.timing())
-            except Infeasible as err:
-                raise Infeasible(f"axis {i}: {err.message}", loc=("max_velocity", i)) from None
-        synced = synchronize(axes, synchronization, states, limits, timings)
-    profiles = synced.profiles
+        if points is None:
+            axes = [make(i, c[i], v0[i], a0[i], g[i], vf[i], af[i]) for i in range(m)]
+            states = np.c_[g - c, v0, vf, a0, af]
+            timings = _timings(axes)
+            synced = synchronize(axes, synchronization, states, limits, timings)
+            profiles, fallback, passages = synced.profiles, synced.fallback, None
+            minimum, blocked = np.array(synced.minimum_durations), synced.blocked
+        else:
+            chain = plan_waypoints(
+                points,
+                (v0, a0),
+                (vf, af),
+                make,
+                synchronization,
+                limits,
+                vmax,
+                amax,
+                lambda segment: _inside(segment, box),
+                halves=jmax is None,
+            )
+            profiles, fallback, passages = chain.profiles, chain.fallback, chain.passages
+            minimum, blocked = None, None
     durations = np.array([p.total for p in profiles])
     total = float(durations.max())
     if not math.isfinite(total) or total > cv.MAX_DURATION:
@@ -410,9 +360,10 @@ def plan_state_to_state(
         phases=[p.phases() for p in profiles],
         overshoot=[_overshoots(p, extrema[i], c[i], g[i]) for i, p in enumerate(profiles)],
         position_extrema=extrema,
-        minimum_durations=np.array(synced.minimum_durations),
-        blocked_intervals=synced.blocked,
-        synchronization_fallback=synced.fallback,
+        minimum_durations=minimum,
+        blocked_intervals=blocked,
+        synchronization_fallback=fallback,
+        waypoints=passages,
         time=times,
         position=position,
         velocity=velocity,

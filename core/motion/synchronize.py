@@ -28,7 +28,7 @@ import numpy as np
 
 from core.motion.profile import Profile
 
-__all__ = ["Synchronized", "synchronize"]
+__all__ = ["Synchronized", "common_duration", "synchronize"]
 
 #: Relative tolerance [-] of the collinearity test, on each quantity against the scale of the
 #: inputs (ruckig uses the machine epsilon absolute; a relative test suits any unit).
@@ -61,7 +61,7 @@ class Synchronized:
     fallback: str | None
 
 
-def _common_duration(timings: list[tuple[float, list[tuple[float, float]]]]) -> tuple[float, int]:
+def common_duration(timings: list[tuple[float, list[tuple[float, float]]]]) -> tuple[float, int]:
     """The smallest duration every axis can take, and the axis whose candidate it is."""
     shortest = max(t for t, _ in timings)
     candidates = sorted(
@@ -175,7 +175,7 @@ def synchronize(
     if synchronization == "none":
         profiles = [axis.profile(t, optimal=True) for axis, t in zip(axes, minimum, strict=True)]
         return Synchronized(profiles, minimum, blocked, None, None)
-    T, limiting = _common_duration(timings)
+    T, limiting = common_duration(timings)
     fallback = None
     if synchronization == "phase":
         leader = axes[limiting].profile(T, optimal=True)

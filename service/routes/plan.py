@@ -110,6 +110,7 @@ STATE_TO_STATE_FIELDS = (
     "current_acceleration",
     "target_acceleration",
     "max_jerk",
+    "waypoints",
     "position_limits",
 )
 
@@ -133,6 +134,7 @@ def _state_to_state(body: PlanRequest, axes: _Axes) -> StateToStatePlan:
         target_acceleration=body.target_acceleration,
         max_jerk=body.max_jerk,
         position_limits=None if limits is None else (limits.min, limits.max),
+        waypoints=body.waypoints,
         synchronization=body.synchronization,
         samples=body.samples,
         sample_period=body.sample_period,
@@ -174,9 +176,12 @@ def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
         "phases": [[dataclasses.asdict(ph) for ph in axis] for axis in plan.phases],
         "overshoot": plan.overshoot,
         "position_extrema": c(plan.position_extrema),
-        "minimum_durations": c(plan.minimum_durations),
+        "minimum_durations": None if plan.minimum_durations is None else c(plan.minimum_durations),
         "blocked_intervals": plan.blocked_intervals,
         "synchronization_fallback": plan.synchronization_fallback,
+        "waypoints": None
+        if plan.waypoints is None
+        else [dataclasses.asdict(w) for w in plan.waypoints],
     }
 
 
@@ -185,14 +190,16 @@ INLINE_VALUES = 100_000
 
 
 def _light(body: PlanRequest) -> bool:
-    """A plan cheap enough to compute inline: bounded sampling and no clearance check."""
+    """A plan cheap enough to compute inline: bounded sampling, no clearance check and no
+    waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds)."""
     axes = len(body.current_position) if body.current_position is not None else 3
     count = body.samples if body.samples is not None else None
     if body.at_times is not None:
         count = len(body.at_times)
     if body.sample_period is None and count is None:
         count = 101
-    return not body.clearance and count is not None and count * axes <= INLINE_VALUES
+    simple = not body.clearance and body.waypoints is None
+    return simple and count is not None and count * axes <= INLINE_VALUES
 
 
 @router.post("/plan", response_model=PlanResponse)

@@ -126,7 +126,7 @@ def test_position_limits_422_names_the_axis(client) -> None:
         ({"duration": 4.0}, ["duration"], "n-period family"),
         ({"compare_n": [2, 3]}, ["compare_n"], "n-period family"),
         ({"max_velocity": None}, ["max_velocity"], "needs max_velocity"),
-        ({"position_limits": {"min": [0], "max": [1]}}, ["position_limits.min"], "has 1 values"),
+        ({"position_limits": {"min": [0], "max": [1]}}, ["position_limits", "min"], "has 1 values"),
         ({"current_velocity": [1e4, 0]}, ["current_velocity", 0], "less than or equal to 1000"),
     ],
 )
@@ -178,3 +178,29 @@ def test_bad_jerk_input_is_a_422_naming_the_field(client, extra, loc, words) -> 
     entry = error(client, body)
     assert entry["loc"][1 : 1 + len(loc)] == loc, entry
     assert words in entry["msg"], entry["msg"]
+
+
+def test_waypoints_are_passed_and_reported(client) -> None:
+    body = {
+        "current_position": [0.0, 0.0],
+        "target_position": [4.0, 0.0],
+        "waypoints": [[1.0, 1.0], [2.0, 2.0], [3.0, 1.0]],
+        "max_velocity": 1.0,
+        "max_acceleration": 1.0,
+        "synchronization": "time",
+        "at_times": [1.5, 3.0, 4.5, 6.0],
+    }
+    data = ok(client, body)
+    assert data["duration"] == 6.0 and data["profile"] == "state-to-state"
+    assert [w["time"] for w in data["waypoints"]] == [1.5, 3.0, 4.5]
+    assert [w["position"] for w in data["waypoints"]] == body["waypoints"]
+    assert [w["velocity"] for w in data["waypoints"]] == [[1.0, 1.0], [0.0, 0.0], [1.0, -1.0]]
+    assert data["samples"]["position"] == [[1.0, 2.0, 3.0, 4.0], [1.0, 2.0, 1.0, 0.0]]
+    assert data["minimum_durations"] is None and data["blocked_intervals"] is None
+    too_many = {**body, "waypoints": [[1.0, 1.0]] * 1001}
+    entry = error(client, too_many)
+    assert entry["loc"][:2] == ["body", "waypoints"] and "1000" in entry["msg"]
+    entry = error(client, {**body, "waypoints": [[1.0]]})
+    assert entry["loc"] == ["body", "waypoints", 0] and "has 1 values" in entry["msg"]
+    entry = error(client, {**body, "synchronization": "none"})
+    assert entry["loc"] == ["body", "synchronization"]

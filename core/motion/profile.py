@@ -37,6 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 __all__ = [
@@ -244,36 +245,48 @@ def evaluate_profiles(
     start = np.full((m, width), np.inf)
     table = np.zeros((m, width, 4))
     total = np.empty(m)
+    count = np.empty(m, dtype=np.int64)
     for i, prof in enumerate(profiles):
-        n = prof.start.size
+        n = count[i] = prof.start.size
         start[i, :n] = prof.start
         table[i, :n] = np.c_[prof.position, prof.velocity, prof.acceleration, prof.jerk]
         total[i] = prof.total
     end = np.array([p.end for p in profiles]) if ends is None else np.asarray(ends, float)
-    return _evaluate(start, table, total, end, np.asarray(times, dtype=np.float64))
+    t = np.ascontiguousarray(times, dtype=np.float64)
+    position, velocity, acceleration, jerk = _evaluate(start, count, table, total, end, t)
+    return position, velocity, acceleration, jerk
 
 
-def _evaluate(start, table, total, end, times):
-    m = start.shape[0]
-    t = times.reshape(1, -1)
-    # the phase of each (axis, time): the last start <= t (phase 0 for t = 0)
-    idx = np.empty((m, times.size), dtype=np.intp)
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def _evaluate(start, count, table, total, end, times):
+    """The compiled loop of :func:`evaluate_profiles`: per (axis, time) a binary search for the
+    phase, then the cubic; at and after the arrival the exact end state (module docstring)."""
+    m, k = start.shape[0], times.size
+    out = np.empty((4, m, k))
     for i in range(m):
-        idx[i] = np.searchsorted(start[i], times, side="right") - 1
-    np.maximum(idx, 0, out=idx)
-    rows = np.take_along_axis(table, idx[..., None], axis=1)
-    tau = t - np.take_along_axis(start, idx, axis=1)
-    p0, v0, a0, j = rows[..., 0], rows[..., 1], rows[..., 2], rows[..., 3]
-    position = p0 + tau * (v0 + tau * (a0 / 2.0 + tau * j / 6.0))
-    velocity = v0 + tau * (a0 + tau * j / 2.0)
-    acceleration = a0 + tau * j
-    jerk = j.copy()
-    after = t >= total[:, None]
-    arrived = t == total[:, None]
-    tau = t - total[:, None]
-    pe, ve = end[:, 0:1], end[:, 1:2]
-    np.copyto(position, pe + tau * ve, where=after)
-    np.copyto(velocity, np.broadcast_to(ve, after.shape), where=after)
-    np.copyto(acceleration, 0.0, where=after & ~arrived)
-    np.copyto(jerk, 0.0, where=after & ~arrived)
-    return position + 0.0, velocity + 0.0, acceleration + 0.0, jerk + 0.0
+        n, T = count[i], total[i]
+        pe, ve = end[i, 0], end[i, 1]
+        for s in range(k):
+            t = times[s]
+            # the last phase whose start is <= t (phase 0 for t = 0)
+            lo, hi = 0, n - 1
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                if start[i, mid] <= t:
+                    lo = mid
+                else:
+                    hi = mid - 1
+            tau = t - start[i, lo]
+            p0, v0, a0, j = table[i, lo, 0], table[i, lo, 1], table[i, lo, 2], table[i, lo, 3]
+            if t < T:
+                out[0, i, s] = p0 + tau * (v0 + tau * (0.5 * a0 + tau * j / 6.0))
+                out[1, i, s] = v0 + tau * (a0 + 0.5 * tau * j)
+                out[2, i, s] = a0 + tau * j
+                out[3, i, s] = j
+            else:
+                out[0, i, s] = pe + (t - T) * ve
+                out[1, i, s] = ve
+                out[2, i, s] = (a0 + tau * j) if t == T else 0.0
+                out[3, i, s] = j if t == T else 0.0
+    out += 0.0  # no -0.0 on the wire
+    return out

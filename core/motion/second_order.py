@@ -40,11 +40,12 @@ are blocked when their midpoint fails the feasibility test above (with ``vf = 0`
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
-from core.errors import Infeasible
+import numpy as np
+from numba import njit
+
 from core.motion.profile import Profile, profile_from_phases
 
 __all__ = ["SecondOrderAxis", "cruise_velocity", "extremal_durations"]
@@ -54,6 +55,10 @@ __all__ = ["SecondOrderAxis", "cruise_velocity", "extremal_durations"]
 RTOL = 1e-12
 
 
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+@njit(**_JIT)
 def _brake(v0: float, vmax: float, amax: float) -> tuple[float, float]:
     """Duration and acceleration of the brake from ``|v0| > V`` back to ``±V``; (0, 0) if none."""
     if v0 > vmax:
@@ -63,48 +68,40 @@ def _brake(v0: float, vmax: float, amax: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
+@njit(**_JIT)
 def _distance(c: float, T: float, v0: float, vf: float, amax: float) -> float:
     """``P(c)`` of the module docstring [m]."""
     return c * T - ((c - v0) * abs(c - v0) + (c - vf) * abs(c - vf)) / (2.0 * amax)
 
 
-def _cruise_range(T: float, v0: float, vf: float, vmax: float, amax: float):
-    """``[lo, hi]`` of the cruise velocities possible within ``T``; None when ``T`` is too short."""
-    half = 0.5 * amax * T
-    mid = 0.5 * (v0 + vf)
+@njit(**_JIT)
+def cruise_velocity(
+    distance: float, T: float, v0: float, vf: float, vmax: float, amax: float
+) -> float:
+    """The cruise velocity ``c`` of the profile of duration ``T`` covering ``distance`` [m/s].
+
+    NaN when no admissible profile of duration ``T`` covers it (``T`` is blocked or too short).
+    """
+    # [lo, hi]: the cruise velocities possible within T
+    half, mid = 0.5 * amax * T, 0.5 * (v0 + vf)
     lo, hi = max(mid - half, -vmax), min(mid + half, vmax)
     if lo > hi:
         # |v0 - vf| > A·T: even the direct ramp takes longer (or rounding at equality)
-        gap = lo - hi
-        if gap > RTOL * (abs(v0) + abs(vf) + vmax):
-            return None
+        if lo - hi > RTOL * (abs(v0) + abs(vf) + vmax):
+            return math.nan
         lo = hi = 0.5 * (lo + hi)
-    return lo, hi
-
-
-def cruise_velocity(
-    distance: float, T: float, v0: float, vf: float, vmax: float, amax: float
-) -> float | None:
-    """The cruise velocity ``c`` of the profile of duration ``T`` covering ``distance`` [m/s].
-
-    None when no admissible profile of duration ``T`` covers it (``T`` is blocked or too short).
-    """
-    span = _cruise_range(T, v0, vf, vmax, amax)
-    if span is None:
-        return None
-    lo, hi = span
     p_lo, p_hi = _distance(lo, T, v0, vf, amax), _distance(hi, T, v0, vf, amax)
     # relative to the move and to the axis's own length unit V²/A (a move of 1e-320 m is 0)
     slack = RTOL * (abs(distance) + abs(p_lo) + abs(p_hi) + vmax * T + vmax * vmax / amax)
     if distance < p_lo - slack or distance > p_hi + slack:
-        return None
+        return math.nan
     if distance <= p_lo:
         return lo
     if distance >= p_hi:
         return hi
     # the piece of P (between the breaks v0, vf) that holds the root
     a, b = lo, hi
-    for brk in sorted((v0, vf)):
+    for brk in (min(v0, vf), max(v0, vf)):
         if a < brk < b:
             if _distance(brk, T, v0, vf, amax) >= distance:
                 b = brk
@@ -121,17 +118,18 @@ def cruise_velocity(
     if q2 == 0.0:
         c = -q0 / q1
     else:
-        disc = max(q1 * q1 - 4.0 * q2 * q0, 0.0)
-        q = -0.5 * (q1 + math.copysign(math.sqrt(disc), q1))
-        roots = [q / q2] + ([q0 / q] if q != 0.0 else [])
-        c = min(roots, key=lambda r: max(a - r, r - b, 0.0))
+        q = -0.5 * (q1 + math.copysign(math.sqrt(max(q1 * q1 - 4.0 * q2 * q0, 0.0)), q1))
+        c = q / q2
+        if q != 0.0:
+            other = q0 / q  # the root nearer the piece
+            if max(a - other, other - b, 0.0) < max(a - c, c - b, 0.0):
+                c = other
     return min(max(c, a), b)
 
 
-def extremal_durations(
-    distance: float, v0: float, vf: float, vmax: float, amax: float
-) -> list[tuple[float, float]]:
-    """Durations and cruise velocities of the extremal profiles (module docstring), unsorted.
+@njit(**_JIT)
+def extremal_durations(distance: float, v0: float, vf: float, vmax: float, amax: float):
+    """Durations [s] of the valid extremal profiles (module docstring), unsorted.
 
     Parameters
     ----------
@@ -144,10 +142,11 @@ def extremal_durations(
 
     Returns
     -------
-    list of (duration, cruise velocity)
-        The duration [s] of each valid extremal profile and its peak (or cruise) velocity [m/s].
+    tuple of 4 float
+        NaN where a candidate is not valid.
     """
-    found = []
+    found = [math.nan, math.nan, math.nan, math.nan]
+    count = 0
     for sign in (1.0, -1.0):
         d, u0, uf = sign * distance, sign * v0, sign * vf
         w2 = amax * d + 0.5 * (u0 * u0 + uf * uf)
@@ -158,14 +157,79 @@ def extremal_durations(
             if w < max(u0, uf) - RTOL * (abs(u0) + abs(uf) + vmax):
                 continue
             if w > vmax:
-                if w < 0.0:
-                    continue
                 cruise = (d - (2.0 * vmax * vmax - u0 * u0 - uf * uf) / (2.0 * amax)) / vmax
-                T = (2.0 * vmax - u0 - uf) / amax + max(cruise, 0.0)
-                found.append((T, sign * vmax))
-            elif w >= -vmax:
-                found.append((max(2.0 * w - u0 - uf, 0.0) / amax, sign * w))
-    return found
+                found[count] = (2.0 * vmax - u0 - uf) / amax + max(cruise, 0.0)
+            else:
+                found[count] = max(2.0 * w - u0 - uf, 0.0) / amax
+            count += 1
+    return found[0], found[1], found[2], found[3]
+
+
+@njit(**_JIT)
+def _after_brake(p0: float, v0: float, vmax: float, amax: float):
+    tb, ab = _brake(v0, vmax, amax)
+    return tb, p0 + tb * (v0 + 0.5 * ab * tb), (v0 + ab * tb) if tb > 0.0 else v0
+
+
+@njit(**_JIT)
+def _feasible(T: float, p0: float, v0: float, pf: float, vf: float, vmax: float, amax: float):
+    tb, p1, v1 = _after_brake(p0, v0, vmax, amax)
+    return T >= tb and not math.isnan(cruise_velocity(pf - p1, T - tb, v1, vf, vmax, amax))
+
+
+@njit(**_JIT)
+def timings(rows, durations, counts, blocked):
+    """Step 1 of many axes at once: for each row ``(p0, v0, pf, vf, V, A)``, its sorted
+    distinct extremal durations (brake included) into ``durations[i, :counts[i]]``, and for
+    each gap between two of them whether it is blocked (``blocked[i, k]``).
+
+    Parameters
+    ----------
+    rows : ndarray, shape (n, 6)
+    durations : ndarray, shape (n, 4), out
+    counts : ndarray of int64, shape (n,), out
+    blocked : ndarray of bool, shape (n, 3), out
+    """
+    for i in range(rows.shape[0]):
+        p0, v0, pf, vf, vmax, amax = rows[i]
+        tb, p1, v1 = _after_brake(p0, v0, vmax, amax)
+        n = 0
+        for T in extremal_durations(pf - p1, v1, vf, vmax, amax):
+            if math.isnan(T):
+                continue
+            T += tb
+            k = n  # insertion sort of at most 4
+            while k > 0 and durations[i, k - 1] > T:
+                durations[i, k] = durations[i, k - 1]
+                k -= 1
+            durations[i, k] = T
+            n += 1
+        m = 0  # drop durations equal to the previous one within rounding
+        for k in range(n):
+            T = durations[i, k]
+            if m == 0 or T - durations[i, m - 1] > 8 * 2.2e-16 * max(T, 1.0):
+                durations[i, m] = T
+                m += 1
+        counts[i] = m
+        for k in range(m - 1):
+            mid = 0.5 * (durations[i, k] + durations[i, k + 1])
+            blocked[i, k] = not _feasible(mid, p0, v0, pf, vf, vmax, amax)
+
+
+def timing_of_rows(rows: np.ndarray) -> list[tuple[float, list[tuple[float, float]]] | None]:
+    """:func:`timings` for rows ``(p0, v0, pf, vf, V, A)``: ``(minimum, blocked intervals)`` per
+    row, None for a row without an extremal profile (numbers beyond double precision)."""
+    n = rows.shape[0]
+    durations = np.empty((n, 4))
+    counts = np.zeros(n, dtype=np.int64)
+    blocked = np.zeros((n, 3), dtype=np.bool_)
+    timings(np.ascontiguousarray(rows, dtype=np.float64), durations, counts, blocked)
+    out: list[tuple[float, list[tuple[float, float]]] | None] = []
+    for i in range(n):
+        c, d = int(counts[i]), durations[i].tolist()
+        gaps = [(d[k], d[k + 1]) for k in range(c - 1) if blocked[i, k]]
+        out.append((d[0], gaps) if c else None)
+    return out
 
 
 @dataclass(frozen=True)
@@ -192,44 +256,18 @@ class SecondOrderAxis:
         """Duration [s] and acceleration [m/s²] of the brake pre-trajectory."""
         return _brake(self.v0, self.vmax, self.amax)
 
-    def _after_brake(self) -> tuple[float, float, float]:
-        tb, ab = self.brake
-        return (
-            tb,
-            self.p0 + tb * (self.v0 + 0.5 * ab * tb),
-            self.v0 + ab * tb if tb > 0.0 else self.v0,
-        )
-
-    def extremal(self) -> list[float]:
-        """Sorted distinct durations [s] of the extremal profiles, the brake included."""
-        tb, p1, v1 = self._after_brake()
-        found = extremal_durations(self.pf - p1, v1, self.vf, self.vmax, self.amax)
-        out: list[float] = []
-        for T, _ in sorted(found):
-            if not out or T - out[-1] > 8 * 2.2e-16 * max(T, 1.0):
-                out.append(T)
-        return [tb + T for T in out]
+    def _args(self) -> tuple[float, ...]:
+        return self.p0, self.v0, self.pf, self.vf, self.vmax, self.amax
 
     def feasible(self, T: float) -> bool:
         """Whether some admissible profile arrives in exactly ``T`` [s] (the brake included)."""
-        tb, p1, v1 = self._after_brake()
-        return (
-            T >= tb
-            and cruise_velocity(self.pf - p1, T - tb, v1, self.vf, self.vmax, self.amax) is not None
-        )
+        return bool(_feasible(float(T), *self._args()))
 
-    def timing(self) -> tuple[float, list[tuple[float, float]]]:
-        """The minimum duration and the blocked intervals ``(left, right)``, open, [s]."""
-        durations = self.extremal()
-        if not durations:
-            raise Infeasible(
-                "no time-optimal profile: its start, target and limits differ by more than "
-                "double precision resolves"
-            )
-        blocked = [
-            (a, b) for a, b in itertools.pairwise(durations) if not self.feasible(0.5 * (a + b))
-        ]
-        return durations[0], blocked
+    @staticmethod
+    def timings(axes: list[SecondOrderAxis]) -> list[tuple[float, list] | None]:
+        """Each axis's minimum duration and blocked intervals ``(left, right)``, open, [s], in
+        one compiled call; None for an axis without an extremal profile."""
+        return timing_of_rows(np.array([axis._args() for axis in axes]))
 
     def profile(self, T: float, *, optimal: bool) -> Profile:
         """The profile of duration ``T`` [s] (which must be feasible).
@@ -238,10 +276,10 @@ class SecondOrderAxis:
         interval), so a cruise below the limit is reported as bound by nothing rather than by
         synchronization.
         """
-        tb, p1, v1 = self._after_brake()
+        tb, p1, v1 = _after_brake(self.p0, self.v0, self.vmax, self.amax)
         A, V = self.amax, self.vmax
         c = cruise_velocity(self.pf - p1, T - tb, v1, self.vf, V, A)
-        if c is None:
+        if math.isnan(c):
             raise AssertionError(f"duration {T} s is not feasible for {self}")
         ta, tf = abs(c - v1) / A, abs(self.vf - c) / A
         tc = max(T - tb - ta - tf, 0.0)

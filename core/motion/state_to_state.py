@@ -168,13 +168,17 @@ def _axis_factory(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None):
     )
 
 
-def _timings(axes: Sequence) -> list:
-    out = []
-    for i, axis in enumerate(axes):
-        try:
-            out.append(axis.timing())
-        except Infeasible as err:
-            raise Infeasible(f"axis {i}: {err.message}", loc=("max_velocity", i)) from None
+def timings(axes: Sequence) -> list:
+    """Each axis's ``(minimum duration, blocked intervals)``, all of one order in one call;
+    Infeasible naming the first axis without a profile."""
+    out = type(axes[0]).timings(list(axes))
+    for i, timing in enumerate(out):
+        if timing is None:
+            raise Infeasible(
+                f"axis {i}: no time-optimal profile: its start, target and limits differ by "
+                "more than double precision resolves",
+                loc=("max_velocity", i),
+            )
     return out
 
 
@@ -309,8 +313,7 @@ def plan_state_to_state(
         if points is None:
             axes = [make(i, c[i], v0[i], a0[i], g[i], vf[i], af[i]) for i in range(m)]
             states = np.c_[g - c, v0, vf, a0, af]
-            timings = _timings(axes)
-            synced = synchronize(axes, synchronization, states, limits, timings)
+            synced = synchronize(axes, synchronization, states, limits, timings(axes))
             profiles, fallback, passages = synced.profiles, synced.fallback, None
             minimum, blocked = np.array(synced.minimum_durations), synced.blocked
         else:
@@ -319,6 +322,7 @@ def plan_state_to_state(
                 (v0, a0),
                 (vf, af),
                 make,
+                timings,
                 synchronization,
                 limits,
                 vmax,

@@ -1,7 +1,7 @@
 """Synchronizing state-to-state axes: ``none``, ``time`` (blocked intervals) and ``phase``.
 
 Each axis is an object with ruckig's two steps (``core.motion.second_order.SecondOrderAxis``,
-``core.motion.third_order.ThirdOrderAxis``): ``timing()`` gives its minimum duration and the
+``core.motion.third_order.ThirdOrderAxis``): ``timings(axes)`` gives each minimum duration and the
 open intervals of durations it cannot take ("blocked", ruckig's word: with a target velocity,
 an axis that can arrive in 2 s and in 5 s may be unable to arrive in 3 s), and
 ``profile(T, optimal=...)`` its profile of any feasible duration ``T``.
@@ -159,7 +159,7 @@ def synchronize(
     Parameters
     ----------
     axes : sequence of axis problems
-        With ``timing()``, ``profile(T, optimal=...)`` and ``p0``.
+        With ``profile(T, optimal=...)`` and ``p0``.
     synchronization : {"phase", "time", "none"}
     states : ndarray, shape (m, 5)
         Per axis: displacement, start velocity, target velocity, start and target
@@ -167,7 +167,7 @@ def synchronize(
     limits : sequence of dict
         Per axis ``{"velocity": V, "acceleration": A[, "jerk": J]}``.
     timings : sequence of (float, list of (float, float))
-        Per axis ``axis.timing()``.
+        Per axis its ``(minimum duration, blocked intervals)`` (``timings(axes)``).
     """
     timings = list(timings)
     minimum = [t for t, _ in timings]

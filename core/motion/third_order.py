@@ -27,7 +27,6 @@ import itertools
 import math
 from dataclasses import dataclass
 
-from core.errors import Infeasible
 from core.motion import third_order_steps as steps
 from core.motion.profile import Profile, profile_from_phases
 from core.motion.third_order_steps import LIMIT_RTOL, Phases, integrate
@@ -139,18 +138,21 @@ class ThirdOrderAxis:
         _, tb, problem = self._problem()
         return T >= tb and steps.profile_of_duration(problem, T - tb) is not None
 
-    def timing(self) -> tuple[float, list[tuple[float, float]]]:
-        """The minimum duration and the blocked intervals ``(left, right)``, open, [s]."""
+    def timing(self) -> tuple[float, list[tuple[float, float]]] | None:
+        """The minimum duration and the blocked intervals ``(left, right)``, open, [s]; None
+        without an extremal profile (numbers beyond double precision)."""
         durations = [T for T, _ in self.extremal()]
         if not durations:
-            raise Infeasible(
-                "no time-optimal profile: its start, target and limits differ by more than "
-                "double precision resolves"
-            )
+            return None
         blocked = [
             (a, b) for a, b in itertools.pairwise(durations) if not self.feasible(0.5 * (a + b))
         ]
         return durations[0], blocked
+
+    @staticmethod
+    def timings(axes: list[ThirdOrderAxis]) -> list[tuple[float, list] | None]:
+        """:meth:`timing` of each axis."""
+        return [axis.timing() for axis in axes]
 
     def profile(self, T: float, *, optimal: bool) -> Profile:
         """The profile of duration ``T`` [s] (feasible); an extremal one when ``optimal``."""

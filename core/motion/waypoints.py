@@ -84,6 +84,7 @@ def plan_waypoints(
     start: tuple[FloatArray, FloatArray],
     end: tuple[FloatArray, FloatArray],
     make_axis: Callable[..., object],
+    segment_timings: Callable[[list], list],
     synchronization: str,
     limits: Sequence[dict[str, float]],
     vmax: FloatArray,
@@ -102,6 +103,8 @@ def plan_waypoints(
         Velocity and acceleration per axis at the start and at the target.
     make_axis : callable
         ``make_axis(i, p0, v0, a0, pf, vf, af)`` -> the axis problem of axis ``i``.
+    segment_timings : callable
+        The axes of a segment -> their ``timing()``s (one compiled call for all).
     synchronization : {"time", "phase"}
     limits : sequence of dict
         Per axis, for :func:`core.motion.synchronize.synchronize`.
@@ -119,7 +122,7 @@ def plan_waypoints(
     options.append([end[0]])
     accel = [start[1]] + [zero] * n + [end[1]]
 
-    timing_cache: dict[tuple[int, int, float, float], tuple] = {}
+    timing_cache: dict[tuple[int, bytes, bytes], list] = {}
 
     def axes(k: int, vs: FloatArray, ve: FloatArray) -> list:
         a, b = points[k], points[k + 1]
@@ -128,13 +131,10 @@ def plan_waypoints(
         ]
 
     def timings(k: int, vs: FloatArray, ve: FloatArray) -> list:
-        out = []
-        for i, axis in enumerate(axes(k, vs, ve)):
-            key = (k, i, float(vs[i]), float(ve[i]))
-            if key not in timing_cache:
-                timing_cache[key] = axis.timing()
-            out.append(timing_cache[key])
-        return out
+        key = (k, vs.tobytes(), ve.tobytes())
+        if key not in timing_cache:
+            timing_cache[key] = segment_timings(axes(k, vs, ve))
+        return timing_cache[key]
 
     banned: set[tuple[int, int, int]] = set()
     while True:

@@ -265,7 +265,7 @@ def test_single_axis_timing_is_consistent_with_its_feasibility_test() -> None:
     """The blocked intervals are exactly the infeasible durations between extremal ones."""
     for p0, v0, pf, vf, vmax, amax in random_states(31, 300, 1):
         axis = SecondOrderAxis(p0[0], v0[0], pf[0], vf[0], vmax[0], amax[0])
-        shortest, blocked = axis.timing()
+        shortest, blocked = SecondOrderAxis.timings([axis])[0]
         assert not axis.feasible(shortest * (1 - 1e-6) - 1e-9)
         for left, right in blocked:
             assert axis.feasible(left) and axis.feasible(right)

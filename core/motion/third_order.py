@@ -18,34 +18,44 @@ limit, holding ``∓A`` if it gets there first (ruckig's rules, reformulated).
 it (only at ``y = -A``) and ramp at ``+J`` to ``af``; "down" profiles are the mirror image
 (negate every input and the jerk). With ``K = J·(vf - v0) + (a0² - af²)/2`` the velocity
 condition is ``x² - y² + J·(x·t1 + y·t5) = K``, and the position condition gives, per case,
-one polynomial in one unknown (:mod:`core.motion.third_order_steps`).
+one polynomial in one unknown (:mod:`core.motion.third_order_steps`). The brake and the batch of
+step 1 over many axes (:func:`timings`) are compiled with numba, like the steps.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import njit
 
 from core.motion import third_order_steps as steps
 from core.motion.profile import Profile, profile_from_phases
-from core.motion.third_order_steps import LIMIT_RTOL, Phases, integrate
+from core.motion.third_order_steps import LIMIT_RTOL
 
-__all__ = ["ThirdOrderAxis", "brake_phases"]
+__all__ = ["ThirdOrderAxis", "brake_phases", "timings"]
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
-def _v_after(v: float, a: float, j: float, t: float) -> float:
+# ---- brake pre-trajectory (module docstring) ------------------------------------------------
+
+
+@njit(**_JIT)
+def _v_after(v, a, j, t):
     return v + t * (a + 0.5 * j * t)
 
 
-def _velocity_brake(v0: float, a0: float, V: float, A: float, J: float) -> Phases:
+@njit(**_JIT)
+def _velocity_brake(v0, a0, V, A, J):
     """Ramp the acceleration down at ``-J`` until ``v`` is back at ``V`` (hold ``-A`` if hit).
 
     ``v(t) = v0 + a0·t - J·t²/2`` reaches ``V`` at ``(a0 + sqrt(a0² + 2J(v0 - V)))/J``; a
     switch to ``+J`` at ``(a0 + sqrt(a0²/2 + J(v0 + V)))/J`` would end at rest on ``-V``
     instead, so the earlier of the two ends the ramp. If ``a`` reaches ``-A`` before
     (``(a0 + A)/J``), ``-A`` is held until ``V`` (or the point from which a ``+J`` ramp ends on
-    ``-V``).
+    ``-V``). Returns ``(t_ramp, t_hold)``.
     """
     to_a = (a0 + A) / J
     to_v = (a0 + math.sqrt(max(a0 * a0 + 2.0 * J * (v0 - V), 0.0))) / J
@@ -54,39 +64,77 @@ def _velocity_brake(v0: float, a0: float, V: float, A: float, J: float) -> Phase
     if to_a < ramp:
         v_a = _v_after(v0, a0, -J, to_a)
         hold = min((v_a - V) / A, (v_a + V) / A - A / (2.0 * J))
-        return [(max(to_a, 0.0), -J), (max(hold, 0.0), 0.0)]
-    return [(max(ramp, 0.0), -J)]
+        return max(to_a, 0.0), max(hold, 0.0)
+    return max(ramp, 0.0), 0.0
 
 
-def _acceleration_brake(v0: float, a0: float, V: float, A: float, J: float) -> Phases:
+@njit(**_JIT)
+def _acceleration_brake(v0, a0, V, A, J):
     """``a0 > A``: ramp down at ``-J`` to ``A``, or on to a velocity brake when ``v`` would
-    pass ``V`` before ``a`` is 0."""
+    pass ``V`` before ``a`` is 0. Returns ``(t_ramp, t_hold)``."""
     to_a = (a0 - A) / J
     if _v_after(v0, a0, -J, a0 / J) > V:
         return _velocity_brake(v0, a0, V, A, J)
     v_a = _v_after(v0, a0, -J, to_a)
     if v_a < -V:
         # still below -V at a = A: hold A until v is back (or a -J ramp ends on V)
-        hold = min((-V - v_a) / A, (V - v_a) / A - A / (2.0 * J))
-        return [(to_a, -J), (max(hold, 0.0), 0.0)]
-    return [(to_a, -J)]
+        return to_a, max(min((-V - v_a) / A, (V - v_a) / A - A / (2.0 * J)), 0.0)
+    return to_a, 0.0
 
 
-def brake_phases(v0: float, a0: float, V: float, A: float, J: float) -> Phases:
-    """``(duration, jerk)`` of the brake pre-trajectory; ``[]`` when the start is within limits."""
-
-    def mirrored(phases: Phases) -> Phases:
-        return [(dt, -j) for dt, j in phases]
-
+@njit(**_JIT)
+def brake(v0, a0, V, A, J):
+    """The brake pre-trajectory: ``(t_ramp, t_hold, jerk)``, a ramp at ``jerk`` and a hold;
+    zero durations when the start is within the limits."""
     if a0 > A:
-        return _acceleration_brake(v0, a0, V, A, J)
+        t, h = _acceleration_brake(v0, a0, V, A, J)
+        return t, h, -J
     if a0 < -A:
-        return mirrored(_acceleration_brake(-v0, -a0, V, A, J))
+        t, h = _acceleration_brake(-v0, -a0, V, A, J)
+        return t, h, J
     if (v0 > V and v0 - a0 * a0 / (2.0 * J) > -V) or (a0 > 0.0 and v0 + a0 * a0 / (2 * J) > V):
-        return _velocity_brake(v0, a0, V, A, J)
+        t, h = _velocity_brake(v0, a0, V, A, J)
+        return t, h, -J
     if (v0 < -V and v0 + a0 * a0 / (2.0 * J) < V) or (a0 < 0.0 and v0 - a0 * a0 / (2 * J) < -V):
-        return mirrored(_velocity_brake(-v0, -a0, V, A, J))
-    return []
+        t, h = _velocity_brake(-v0, -a0, V, A, J)
+        return t, h, J
+    return 0.0, 0.0, 0.0
+
+
+# ---- step 1 of many axes: minimum duration and blocked intervals ----------------------------
+
+
+@njit(**_JIT)
+def timings(rows, durations, counts, blocked):
+    """For each row ``(p0, v0, a0, pf, vf, af, V, A, J)`` its sorted distinct extremal
+    durations (the brake included) into ``durations[i, :counts[i]]`` and, for each gap between
+    two of them, whether it is blocked (``blocked[i, k]``)."""
+    for i in range(rows.shape[0]):
+        p0, v0, a0, pf, vf, af, V, A, J = rows[i]
+        t_ramp, t_hold, jb = brake(v0, a0, V, A, J)
+        head = np.zeros((2, 2))
+        head[0] = t_ramp, jb
+        head[1] = t_hold, 0.0
+        dp, v1, a1 = steps.integrate(v0, a0, head)
+        tb = t_ramp + t_hold
+        pd = pf - p0 - dp
+        found, _, n = steps.extremal(pd, v1, a1, vf, af, V, A, J)
+        counts[i] = min(n, durations.shape[1])
+        for k in range(counts[i]):
+            durations[i, k] = found[k] + tb
+        for k in range(counts[i] - 1):
+            mid = 0.5 * (found[k] + found[k + 1])
+            blocked[i, k] = steps.of_duration(mid, pd, v1, a1, vf, af, V, A, J)[1] < 0
+
+
+def brake_phases(v0: float, a0: float, V: float, A: float, J: float) -> list[tuple[float, float]]:
+    """``(duration, jerk)`` of the brake pre-trajectory; ``[]`` when the start is within limits."""
+    t_ramp, t_hold, jerk = brake(v0, a0, V, A, J)
+    return [(t, j) for t, j in ((t_ramp, jerk), (t_hold, 0.0)) if t > 0.0]
+
+
+def _rows(phases: np.ndarray, count: int) -> list[tuple[float, float]]:
+    return [(float(dt), float(j)) for dt, j in phases[:count] if dt > 0.0]
 
 
 @dataclass(frozen=True)
@@ -111,69 +159,61 @@ class ThirdOrderAxis:
     amax: float
     jmax: float
 
-    def _start(self) -> tuple[Phases, float, float, float, float]:
-        """Brake phases, their duration, and the state after them (position, velocity, accel)."""
-        brake = brake_phases(self.v0, self.a0, self.vmax, self.amax, self.jmax)
-        dp, v, a = integrate(self.v0, self.a0, brake)
-        return brake, sum(dt for dt, _ in brake), self.p0 + dp, v, a
-
-    def _problem(self) -> tuple[Phases, float, steps.Problem]:
-        brake, tb, p1, v1, a1 = self._start()
-        problem = steps.Problem(
-            self.pf - p1, v1, a1, self.vf, self.af, self.vmax, self.amax, self.jmax
+    def _problem(self) -> tuple[list[tuple[float, float]], float, tuple[float, ...]]:
+        """Brake phases, their duration, and the arguments of the steps after the brake."""
+        head = brake_phases(self.v0, self.a0, self.vmax, self.amax, self.jmax)
+        dp, v, a = steps.integrate(self.v0, self.a0, np.array(head).reshape(-1, 2))
+        limits = (self.vmax, self.amax, self.jmax)
+        return (
+            head,
+            sum(dt for dt, _ in head),
+            (self.pf - self.p0 - dp, v, a, self.vf, self.af, *limits),
         )
-        return brake, tb, problem
 
-    def extremal(self) -> list[tuple[float, Phases]]:
+    def extremal(self) -> list[tuple[float, list[tuple[float, float]]]]:
         """Sorted ``(duration, phases)`` of the extremal profiles, the brake included."""
-        brake, tb, problem = self._problem()
-        found = sorted(steps.extremal_profiles(problem), key=lambda item: item[0])
-        out: list[tuple[float, Phases]] = []
-        for T, phases in found:
-            if not out or T - out[-1][0] > 1e-12 * max(T, 1.0):
-                out.append((T, phases))
-        return [(tb + T, brake + phases) for T, phases in out]
-
-    def feasible(self, T: float) -> bool:
-        _, tb, problem = self._problem()
-        return T >= tb and steps.profile_of_duration(problem, T - tb) is not None
-
-    def timing(self) -> tuple[float, list[tuple[float, float]]] | None:
-        """The minimum duration and the blocked intervals ``(left, right)``, open, [s]; None
-        without an extremal profile (numbers beyond double precision)."""
-        durations = [T for T, _ in self.extremal()]
-        if not durations:
-            return None
-        blocked = [
-            (a, b) for a, b in itertools.pairwise(durations) if not self.feasible(0.5 * (a + b))
-        ]
-        return durations[0], blocked
+        head, tb, args = self._problem()
+        durations, profiles, n = steps.extremal(*args)
+        return [(tb + float(durations[k]), head + _rows(profiles[k], 7)) for k in range(n)]
 
     @staticmethod
     def timings(axes: list[ThirdOrderAxis]) -> list[tuple[float, list] | None]:
-        """:meth:`timing` of each axis."""
-        return [axis.timing() for axis in axes]
+        """Each axis's minimum duration and blocked intervals ``(left, right)``, open, [s], in
+        one compiled call; None for an axis without an extremal profile."""
+        rows = np.array([[getattr(a, f.name) for f in fields(a)] for a in axes], dtype=np.float64)
+        n = rows.shape[0]
+        durations = np.empty((n, steps.MAX_CANDIDATES))
+        counts = np.zeros(n, dtype=np.int64)
+        blocked = np.zeros((n, steps.MAX_CANDIDATES), dtype=np.bool_)
+        timings(rows, durations, counts, blocked)
+        out: list[tuple[float, list] | None] = []
+        for i in range(n):
+            c, d = int(counts[i]), durations[i].tolist()
+            gaps = [(d[k], d[k + 1]) for k in range(c - 1) if blocked[i, k]]
+            out.append((d[0], gaps) if c else None)
+        return out
 
     def profile(self, T: float, *, optimal: bool) -> Profile:
         """The profile of duration ``T`` [s] (feasible); an extremal one when ``optimal``."""
-        brake, tb, problem = self._problem()
+        head, tb, args = self._problem()
         phases = None
         if optimal:
             best = min(self.extremal(), key=lambda item: abs(item[0] - T))
             if abs(best[0] - T) <= 1e-9 * max(T, 1.0):
-                phases = best[1][len(brake) :]
+                phases = best[1][len(head) :]
         if phases is None:
-            phases = steps.profile_of_duration(problem, T - tb)
-            if phases is None:
+            found, count = steps.of_duration(T - tb, *args)
+            if count < 0:
                 raise AssertionError(f"duration {T} s is not feasible for {self}")
-        return self._report(brake, phases, T, optimal)
+            phases = _rows(found, count)
+        return self._report(head, phases, T, optimal)
 
-    def _report(self, brake: Phases, phases: Phases, T: float, optimal: bool) -> Profile:
+    def _report(self, head: list, phases: list, T: float, optimal: bool) -> Profile:
         V, A, J = self.vmax, self.amax, self.jmax
         rows = []
         v, a = self.v0, self.a0
-        for k, (dt, j) in enumerate(brake + phases):
-            if k < len(brake):
+        for k, (dt, j) in enumerate(head + phases):
+            if k < len(head):
                 kind, limit = "brake", "jerk" if j != 0.0 else "acceleration"
             elif j != 0.0:
                 kind = "jerk"

@@ -34,18 +34,23 @@ exactly when ``pd`` lies between the two, and then the **convex combination** of
 ``λ·j_far + (1 - λ)·j_near`` with ``λ`` set by the position, is an admissible profile that ends
 exactly in ``(pd, vf, af)`` at ``T``: within every limit because each of the two is. ruckig's
 second step instead solves a dozen more profile cases; this one is derived here.
+
+Everything here is compiled with numba (``cache=True``); a profile is a ``(7, 2)`` array of
+``(duration, jerk)`` rows (unused rows are zero), the shapes above padded to seven phases.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
 
 from core.motion.roots import real_roots
 
-__all__ = ["Phases", "Problem", "extremal_profiles", "integrate", "profile_of_duration"]
+__all__ = ["extremal", "integrate", "of_duration", "within_limits"]
 
-Phases = list[tuple[float, float]]
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: Relative slack [-] on a limit, compared with ``value/limit - 1`` (ruckig allows 1e-12 too).
 LIMIT_RTOL = 1e-12
@@ -55,50 +60,39 @@ VELOCITY_RTOL = 1e-10
 #: Relative error [-] allowed on the end state of a profile built from a root, against the scale
 #: of the move: the roots are polished to a few ulp, their profiles integrate to ~1e-13.
 END_RTOL = 1e-9
+#: Most candidate profiles of one problem: per direction the empty one, vel, and up to 4, 4,
+#: 4 and 2 roots of none, acc0, acc1 and acc0_acc1.
+MAX_CANDIDATES = 32
 
 
-@dataclass(frozen=True)
-class Problem:
-    """A third-order problem after any brake: displacement, start and target, limits."""
-
-    pd: float
-    v0: float
-    a0: float
-    vf: float
-    af: float
-    V: float
-    A: float
-    J: float
-
-    def mirrored(self) -> Problem:
-        return Problem(-self.pd, -self.v0, -self.a0, -self.vf, -self.af, self.V, self.A, self.J)
-
-    @property
-    def K(self) -> float:
-        return self.J * (self.vf - self.v0) + 0.5 * (self.a0 * self.a0 - self.af * self.af)
+# ---- profiles as (7, 2) arrays ----------------------------------------------------------------
 
 
-def integrate(v: float, a: float, phases: Phases) -> tuple[float, float, float]:
+@njit(**_JIT)
+def integrate(v, a, phases):
     """Displacement [m], velocity and acceleration after ``phases`` from ``(0, v, a)``."""
     p = 0.0
-    for dt, j in phases:
+    for k in range(phases.shape[0]):
+        dt, j = phases[k, 0], phases[k, 1]
         p += dt * (v + dt * (0.5 * a + dt * j / 6.0))
         v += dt * (a + 0.5 * dt * j)
         a += dt * j
     return p, v, a
 
 
-def within_limits(v: float, a: float, phases: Phases, V: float, A: float) -> bool:
+@njit(**_JIT)
+def within_limits(v, a, phases, V, A):
     """Every acceleration and velocity along ``phases`` (from ``(v, a)``) within the limits.
 
     The velocity of the first ramp and hold (phases 0 and 1) is not checked: after a brake
-    (:func:`core.motion.third_order.brake_phases`) the velocity may still be on its inevitable
-    way back from beyond the limit there, as in ruckig; from a start within the limits the
-    velocity cannot leave them in those phases without a later check failing (it is monotone
-    until the acceleration changes sign, and the brake rules out a dip at ``a0 < 0``).
+    the velocity may still be on its inevitable way back from beyond the limit there, as in
+    ruckig; from a start within the limits the velocity cannot leave them in those phases
+    without a later check failing (it is monotone until the acceleration changes sign, and the
+    brake rules out a dip at ``a0 < 0``).
     """
     vtol, atol = V * (1.0 + VELOCITY_RTOL), A * (1.0 + LIMIT_RTOL)
-    for k, (dt, j) in enumerate(phases):
+    for k in range(phases.shape[0]):
+        dt, j = phases[k, 0], phases[k, 1]
         if dt < 0.0:
             return False
         a_end = a + dt * j
@@ -113,114 +107,67 @@ def within_limits(v: float, a: float, phases: Phases, V: float, A: float) -> boo
     return True
 
 
-def _up(P: Problem, x: float, y: float, t1: float, t5: float) -> Phases:
+@njit(**_JIT)
+def _up(out, a0, af, J, x, y, t1, t5):
     """The up phases for peak ``x``, trough ``y`` and holds ``t1``, ``t5`` (no cruise)."""
-    J = P.J
-    return [
-        ((x - P.a0) / J, J),
-        (t1, 0.0),
-        ((x - y) / J, -J),
-        (t5, 0.0),
-        ((P.af - y) / J, J),
-    ]
+    out[:] = 0.0
+    out[0] = (x - a0) / J, J
+    out[1] = t1, 0.0
+    out[2] = (x - y) / J, -J
+    out[3] = t5, 0.0
+    out[4] = (af - y) / J, J
 
 
-def _accept(P: Problem, phases: Phases, *, position: bool) -> Phases | None:
-    """``phases`` with rounding-level negative durations set to 0, if it is admissible and ends
-    in the target state (its position too when ``position``); else None."""
-    scale_t = P.A / P.J + P.V / P.A
-    fixed = []
-    for dt, j in phases:
-        if dt < 0.0:
-            if dt < -1e-12 * scale_t:
-                return None
-            dt = 0.0
-        fixed.append((dt, j))
-    if not within_limits(P.v0, P.a0, fixed, P.V, P.A):
-        return None
-    p, v, a = integrate(P.v0, P.a0, fixed)
-    total = sum(dt for dt, _ in fixed)
-    if abs(v - P.vf) > END_RTOL * (P.V + abs(P.v0)) or abs(a - P.af) > END_RTOL * P.A:
-        return None
-    if position and abs(p - P.pd) > END_RTOL * (abs(P.pd) + P.V * total + P.V * P.V / P.A):
-        return None
-    return fixed
+@njit(**_JIT)
+def _vel(out, v0, a0, vf, af, V, A, J, pd, T):
+    """Cruise at ``V`` between the two minimum-time velocity changes, for ``T`` (or, when
+    ``T`` is NaN, for the position ``pd``). False when ``(v0, a0)`` cannot rise to ``V``.
 
-
-def _to_cruise(v0: float, a0: float, V: float, A: float, J: float) -> Phases | None:
-    """From ``(v0, a0)`` to ``(V, 0)`` in minimum time: ``+J``, hold ``A`` if reached, ``-J``.
-
-    The peak ``w`` satisfies ``(w² - a0²)/(2J) + w²/(2J) = V - v0``.
+    Rise: the peak ``w`` of ``+J`` then ``-J`` to ``(V, 0)`` solves
+    ``(w² - a0²)/(2J) + w²/(2J) = V - v0``; held at ``A`` when ``w > A``. Fall: the mirror
+    image from ``(V, 0)`` to ``(vf, af)``.
     """
     w2 = J * (V - v0) + 0.5 * a0 * a0
     if w2 < 0.0:
-        return None
+        return False
     w = math.sqrt(w2)
     if w > A:
-        return [
-            ((A - a0) / J, J),
-            ((V - v0 - (2 * A * A - a0 * a0) / (2 * J)) / A, 0.0),
-            (A / J, -J),
-        ]
-    return [((w - a0) / J, J), (0.0, 0.0), (w / J, -J)]
-
-
-def _from_cruise(vf: float, af: float, V: float, A: float, J: float) -> Phases:
-    """From ``(V, 0)`` to ``(vf, af)`` in minimum time: ``-J``, hold ``-A`` if reached, ``+J``."""
+        out[0] = (A - a0) / J, J
+        out[1] = (V - v0 - (2 * A * A - a0 * a0) / (2 * J)) / A, 0.0
+        out[2] = A / J, -J
+    else:
+        out[0] = (w - a0) / J, J
+        out[1] = 0.0, 0.0
+        out[2] = w / J, -J
     w = math.sqrt(max(J * (V - vf) + 0.5 * af * af, 0.0))
     if w > A:
-        return [
-            (A / J, -J),
-            ((V - vf - (2 * A * A - af * af) / (2 * J)) / A, 0.0),
-            ((af + A) / J, J),
-        ]
-    return [(w / J, -J), (0.0, 0.0), ((af + w) / J, J)]
-
-
-def _vel(P: Problem, T: float | None) -> list[Phases]:
-    """Cruise at ``V`` between the two minimum-time velocity changes; for ``T`` or ``pd``."""
-    rise = _to_cruise(P.v0, P.a0, P.V, P.A, P.J)
-    if rise is None:
-        return []
-    fall = _from_cruise(P.vf, P.af, P.V, P.A, P.J)
-    p1, _, _ = integrate(P.v0, P.a0, rise)
-    p2, _, _ = integrate(P.V, 0.0, fall)
-    if T is None:
-        cruise = (P.pd - p1 - p2) / P.V
+        out[4] = A / J, -J
+        out[5] = (V - vf - (2 * A * A - af * af) / (2 * J)) / A, 0.0
+        out[6] = (af + A) / J, J
     else:
-        cruise = T - sum(dt for dt, _ in rise) - sum(dt for dt, _ in fall)
-    return [[*rise, (cruise, 0.0), *fall]]
+        out[4] = w / J, -J
+        out[5] = 0.0, 0.0
+        out[6] = (af + w) / J, J
+    if math.isnan(T):
+        out[3, 0] = 0.0
+        rise_fall, _, _ = integrate(v0, a0, out)
+        out[3] = (pd - rise_fall) / V, 0.0
+    else:
+        out[3] = T - (out[0, 0] + out[1, 0] + out[2, 0] + out[4, 0] + out[5, 0] + out[6, 0]), 0.0
+    return True
 
 
-def _none(P: Problem) -> list[Phases]:
-    """No limit but the jerk: ``u = x - y`` solves the quartic in the module table, with
-    ``c1 = 6J²·pd + 6J·(a0 - af)·v0 - 6K·af - 2a0³ + 3a0²·af - af³``."""
-    J, K, a0, af, v0 = P.J, P.K, P.a0, P.af, P.v0
-    c1 = (
-        6 * J * J * P.pd
-        + 6 * J * (a0 - af) * v0
-        - 6 * K * af
-        - 2 * a0**3
-        + 3 * a0 * a0 * af
-        - af**3
-    )
-    coefficients = [3.0, 0.0, 12.0 * (2 * J * v0 + K - a0 * a0), -2.0 * c1, -3.0 * K * K]
-    out = []
-    for u in real_roots(coefficients, 0.0, 2.0 * P.A * (1 + 1e-9)):
-        if u > 0.0:
-            x, y = 0.5 * (u + K / u), 0.5 * (K / u - u)
-            out.append(_up(P, x, y, 0.0, 0.0))
-    return out
+# ---- step 1: extremal profiles ------------------------------------------------------------
 
 
-def _c0(P: Problem) -> float:
+@njit(**_JIT)
+def _c0(pd, v0, a0, af, A, J, K):
     """The part shared by the constant terms of the acc0, acc1 and acc0_acc1 polynomials."""
-    J, K, A, a0, af, v0 = P.J, P.K, P.A, P.a0, P.af, P.v0
     return (
         6 * A * A * J * v0
         + 3 * A * A * K
         - 3 * A * A * a0 * a0
-        - 6 * A * J * J * P.pd
+        - 6 * A * J * J * pd
         - 6 * A * J * (a0 - af) * v0
         + 6 * A * K * af
         + 2 * A * a0**3
@@ -229,135 +176,184 @@ def _c0(P: Problem) -> float:
     )
 
 
-def _acc0(P: Problem) -> list[Phases]:
-    """``x = A``, ``t1 = (K - A² + y²)/(J·A)``: a quartic in the trough ``y``."""
-    J, K, A, a0, v0 = P.J, P.K, P.A, P.a0, P.v0
+@njit(**_JIT)
+def _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, n):
+    """Append the up candidates of every step-1 case to ``cand[n:]``; the new count."""
+    K = J * (vf - v0) + 0.5 * (a0 * a0 - af * af)
+    roots = np.empty(4)
+    cand[n] = 0.0  # the empty profile: the start is the target state already
+    n += 1
+    if _vel(cand[n], v0, a0, vf, af, V, A, J, pd, math.nan):
+        n += 1
+    # none: u = x - y = J·tm solves 3u⁴ + 12(2J·v0 + K - a0²)u² - 2·c1·u - 3K², with
+    # c1 = 6J²·pd + 6J·(a0 - af)·v0 - 6K·af - 2a0³ + 3a0²·af - af³, and x, y = (u ± K/u)/2
+    c1 = 6 * J * J * pd + 6 * J * (a0 - af) * v0 - 6 * K * af - 2 * a0**3
+    c1 += 3 * a0 * a0 * af - af**3
+    c = np.array([3.0, 0.0, 12.0 * (2 * J * v0 + K - a0 * a0), -2.0 * c1, -3.0 * K * K])
+    for k in range(real_roots(c, 0.0, 2.0 * A * (1 + 1e-9), roots)):
+        u = roots[k]
+        if u > 0.0:
+            _up(cand[n], a0, af, J, 0.5 * (u + K / u), 0.5 * (K / u - u), 0.0, 0.0)
+            n += 1
+    c0 = _c0(pd, v0, a0, af, A, J, K)
+    # acc0: x = A, t1 = (K - A² + y²)/(J·A), a quartic in the trough y
     h = 2 * J * v0 + 2 * K - a0 * a0
-    c = [
-        3.0,
-        -6 * A,
-        3 * (A * A + h),
-        -6 * A * h,
-        _c0(P) + 6 * J * K * v0 + 3 * K * K - 3 * K * a0**2,
-    ]
-    return [
-        _up(P, A, y, (K - A * A + y * y) / (J * A), 0.0)
-        for y in real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9))
-    ]
-
-
-def _acc1(P: Problem) -> list[Phases]:
-    """``y = -A``, ``t5 = (x² - A² - K)/(J·A)``: a quartic in the peak ``x``."""
-    J, K, A, a0, v0 = P.J, P.K, P.A, P.a0, P.v0
+    c = np.array([3.0, -6 * A, 3 * (A * A + h), -6 * A * h, c0 + 6 * J * K * v0 + 3 * K * K])
+    c[4] -= 3 * K * a0 * a0
+    for k in range(real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9), roots)):
+        y = roots[k]
+        _up(cand[n], a0, af, J, A, y, (K - A * A + y * y) / (J * A), 0.0)
+        n += 1
+    # acc1: y = -A, t5 = (x² - A² - K)/(J·A), a quartic in the peak x
     h = 2 * J * v0 - a0 * a0
-    c = [
-        3.0,
-        6 * A,
-        3 * (A * A + h),
-        6 * A * h,
-        _c0(P) - 6 * J * K * v0 - 3 * K * K + 3 * K * a0**2,
-    ]
-    return [
-        _up(P, x, -A, 0.0, (x * x - A * A - K) / (J * A))
-        for x in real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9))
-    ]
+    c = np.array([3.0, 6 * A, 3 * (A * A + h), 6 * A * h, c0 - 6 * J * K * v0 - 3 * K * K])
+    c[4] += 3 * K * a0 * a0
+    for k in range(real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9), roots)):
+        x = roots[k]
+        _up(cand[n], a0, af, J, x, -A, 0.0, (x * x - A * A - K) / (J * A))
+        n += 1
+    # acc0_acc1: x = A, y = -A, a quadratic in t1 and t5 = t1 - K/(J·A)
+    q0 = c0 + 12 * A**4 + 18 * A * A * J * v0 - 9 * A * A * a0 * a0
+    q0 += -6 * J * K * v0 - 3 * K * K + 3 * K * a0 * a0
+    c = np.array([6 * A * A * J * J, 6 * A * J * (3 * A * A + 2 * J * v0 - a0 * a0), q0])
+    for k in range(real_roots(c, 0.0, math.inf, roots)):
+        _up(cand[n], a0, af, J, A, -A, roots[k], roots[k] - K / (J * A))
+        n += 1
+    return n
 
 
-def _acc0_acc1(P: Problem) -> list[Phases]:
-    """``x = A``, ``y = -A``: a quadratic in ``t1``, and ``t5 = t1 - K/(J·A)``."""
-    J, K, A, a0, v0 = P.J, P.K, P.A, P.a0, P.v0
-    c = [
-        6 * A * A * J * J,
-        6 * A * J * (3 * A * A + 2 * J * v0 - a0 * a0),
-        _c0(P)
-        + 12 * A**4
-        + 18 * A * A * J * v0
-        - 9 * A * A * a0 * a0
-        - 6 * J * K * v0
-        - 3 * K * K
-        + 3 * K * a0 * a0,
-    ]
-    return [_up(P, A, -A, t1, t1 - K / (J * A)) for t1 in real_roots(c, 0.0, math.inf)]
+@njit(**_JIT)
+def _accept(phases, pd, v0, a0, vf, af, V, A, J, position):
+    """Whether ``phases`` (rounding-level negative durations set to 0 in place) is admissible
+    and ends in the target state (its position too when ``position``)."""
+    scale_t = A / J + V / A
+    total = 0.0
+    for k in range(phases.shape[0]):
+        if phases[k, 0] < 0.0:
+            if phases[k, 0] < -1e-12 * scale_t:
+                return False
+            phases[k, 0] = 0.0
+        total += phases[k, 0]
+    if not within_limits(v0, a0, phases, V, A):
+        return False
+    p, v, a = integrate(v0, a0, phases)
+    if abs(v - vf) > END_RTOL * (V + abs(v0)) or abs(a - af) > END_RTOL * A:
+        return False
+    return not position or abs(p - pd) <= END_RTOL * (abs(pd) + V * total + V * V / A)
 
 
-def _up_extremal(P: Problem) -> list[Phases]:
-    # [] is the empty profile: the start is the target state already
-    return [[], *_vel(P, None), *_none(P), *_acc0(P), *_acc1(P), *_acc0_acc1(P)]
+@njit(**_JIT)
+def _mirror(cand, start, stop):
+    for k in range(start, stop):
+        cand[k, :, 1] = -cand[k, :, 1]
 
 
-def _up_of_duration(P: Problem, T: float) -> list[Phases]:
-    """The up profiles of duration ``T`` ending in ``(vf, af)`` (module docstring)."""
-    J, K, A, a0, af = P.J, P.K, P.A, P.a0, P.af
-    out = _vel(P, T)
+@njit(**_JIT)
+def extremal(pd, v0, a0, vf, af, V, A, J):
+    """Step 1 (after any brake): the admissible extremal profiles, sorted by duration with
+    equal durations merged. Returns ``(durations, profiles, count)``."""
+    cand = np.zeros((MAX_CANDIDATES, 7, 2))
+    n = _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, 0)
+    m = _up_extremal(-pd, -v0, -a0, -vf, -af, V, A, J, cand, n)
+    _mirror(cand, n, m)
+    durations = np.empty(m)
+    keep = np.zeros(m, dtype=np.bool_)
+    for k in range(m):
+        keep[k] = _accept(cand[k], pd, v0, a0, vf, af, V, A, J, True)
+        durations[k] = cand[k, :, 0].sum()
+    order = np.argsort(np.where(keep, durations, np.inf))
+    out_t = np.empty(m)
+    out_p = np.empty((m, 7, 2))
+    count = 0
+    for k in order:
+        if not keep[k]:
+            break
+        T = durations[k]
+        if count == 0 or T - out_t[count - 1] > 1e-12 * max(T, 1.0):
+            out_t[count] = T
+            out_p[count] = cand[k]
+            count += 1
+    return out_t, out_p, count
+
+
+# ---- step 2: a profile of a given duration ---------------------------------------------------
+
+
+@njit(**_JIT)
+def _up_of_duration(T, v0, a0, vf, af, V, A, J, cand, n):
+    """Append the up profiles of duration ``T`` ending in ``(vf, af)`` (module docstring)."""
+    K = J * (vf - v0) + 0.5 * (a0 * a0 - af * af)
+    if _vel(cand[n], v0, a0, vf, af, V, A, J, 0.0, T):
+        n += 1
     u = 0.5 * (J * T - af + a0)
     if u > 0.0:
-        out.append(_up(P, 0.5 * (u + K / u), 0.5 * (K / u - u), 0.0, 0.0))
+        _up(cand[n], a0, af, J, 0.5 * (u + K / u), 0.5 * (K / u - u), 0.0, 0.0)
+        n += 1
     root = A * (J * T + a0 - af) - K
     if root >= 0.0:
         y = A - math.sqrt(root)
-        out.append(_up(P, A, y, T - (2 * A - a0 + af - 2 * y) / J, 0.0))
+        _up(cand[n], a0, af, J, A, y, T - (2 * A - a0 + af - 2 * y) / J, 0.0)
+        n += 1
     root = A * (J * T + a0 - af) + K
     if root >= 0.0:
         x = -A + math.sqrt(root)
-        out.append(_up(P, x, -A, 0.0, T - (2 * x - a0 + af + 2 * A) / J))
+        _up(cand[n], a0, af, J, x, -A, 0.0, T - (2 * x - a0 + af + 2 * A) / J)
+        n += 1
     S = T - (4 * A - a0 + af) / J
-    out.append(_up(P, A, -A, 0.5 * (S + K / (J * A)), 0.5 * (S - K / (J * A))))
-    return out
+    _up(cand[n], a0, af, J, A, -A, 0.5 * (S + K / (J * A)), 0.5 * (S - K / (J * A)))
+    return n + 1
 
 
-def _both(P: Problem, shapes) -> list[Phases]:
-    """Up shapes of ``P`` and of its mirror image (jerks negated back)."""
-    down = [[(dt, -j) for dt, j in ph] for ph in shapes(P.mirrored())]
-    return [*shapes(P), *down]
-
-
-def extremal_profiles(P: Problem) -> list[tuple[float, Phases]]:
-    """``(duration, phases)`` of every admissible extremal profile (step 1), unsorted."""
-    out = []
-    for phases in _both(P, _up_extremal):
-        ok = _accept(P, phases, position=True)
-        if ok is not None:
-            out.append((sum(dt for dt, _ in ok), ok))
-    return out
-
-
-def _combine(far: Phases, near: Phases, lam: float) -> Phases:
-    """The phases of the jerk ``lam·j_far + (1 - lam)·j_near`` (both of the same duration)."""
-    out: Phases = []
-    i = k = 0
-    left_i = far[0][0] if far else 0.0
-    left_k = near[0][0] if near else 0.0
-    while i < len(far) and k < len(near):
+@njit(**_JIT)
+def _combine(far, near, lam, out):
+    """The phases of the jerk ``lam·j_far + (1 - lam)·j_near`` (both of the same duration) into
+    ``out`` (14 rows); their count."""
+    i = k = n = 0
+    left_i, left_k = far[0, 0], near[0, 0]
+    while i < 7 and k < 7:
         dt = min(left_i, left_k)
         if dt > 0.0:
-            out.append((dt, lam * far[i][1] + (1.0 - lam) * near[k][1]))
+            out[n] = dt, lam * far[i, 1] + (1.0 - lam) * near[k, 1]
+            n += 1
         left_i -= dt
         left_k -= dt
         if left_i <= 0.0:
             i += 1
-            left_i = far[i][0] if i < len(far) else 0.0
+            left_i = far[i, 0] if i < 7 else 0.0
         if left_k <= 0.0:
             k += 1
-            left_k = near[k][0] if k < len(near) else 0.0
-    return out
+            left_k = near[k, 0] if k < 7 else 0.0
+    return n
 
 
-def profile_of_duration(P: Problem, T: float) -> Phases | None:
-    """Phases of an admissible profile that takes exactly ``T`` and ends in the target (step 2);
-    None when ``T`` is infeasible (module docstring)."""
-    candidates = []
-    for phases in _both(P, lambda q: _up_of_duration(q, T)):
-        ok = _accept(P, phases, position=False)
-        if ok is not None and abs(sum(dt for dt, _ in ok) - T) <= 1e-12 * (T + P.A / P.J):
-            candidates.append((integrate(P.v0, P.a0, ok)[0], ok))
-    if not candidates:
-        return None
-    p_near, near = min(candidates, key=lambda c: c[0])
-    p_far, far = max(candidates, key=lambda c: c[0])
-    slack = END_RTOL * (abs(P.pd) + P.V * T + P.V * P.V / P.A)
-    if P.pd > p_far + slack or P.pd < p_near - slack:
-        return None
+@njit(**_JIT)
+def of_duration(T, pd, v0, a0, vf, af, V, A, J):
+    """Step 2 (after any brake): an admissible profile that takes exactly ``T`` and ends in the
+    target, as ``(phases (14, 2), count)``; count -1 when ``T`` is infeasible."""
+    cand = np.zeros((12, 7, 2))
+    n = _up_of_duration(T, v0, a0, vf, af, V, A, J, cand, 0)
+    m = _up_of_duration(T, -v0, -a0, -vf, -af, V, A, J, cand, n)
+    _mirror(cand, n, m)
+    out = np.zeros((14, 2))
+    far = near = -1
+    p_far, p_near = -math.inf, math.inf
+    for k in range(m):
+        if not _accept(cand[k], pd, v0, a0, vf, af, V, A, J, False):
+            continue
+        if abs(cand[k, :, 0].sum() - T) > 1e-12 * (T + A / J):
+            continue
+        p = integrate(v0, a0, cand[k])[0]
+        if p > p_far:
+            p_far, far = p, k
+        if p < p_near:
+            p_near, near = p, k
+    if far < 0:
+        return out, -1
+    slack = END_RTOL * (abs(pd) + V * T + V * V / A)
+    if pd > p_far + slack or pd < p_near - slack:
+        return out, -1
     if p_far - p_near <= slack:
-        return far
-    lam = min(max((P.pd - p_near) / (p_far - p_near), 0.0), 1.0)
-    return _combine(far, near, lam)
+        out[:7] = cand[far]
+        return out, 7
+    lam = min(max((pd - p_near) / (p_far - p_near), 0.0), 1.0)
+    return out, _combine(cand[far], cand[near], lam, out)

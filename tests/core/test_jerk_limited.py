@@ -17,7 +17,7 @@ from core.errors import InvalidInput
 from core.motion import plan_state_to_state
 from core.motion.profile import evaluate_profiles
 from core.motion.third_order import ThirdOrderAxis, brake_phases
-from core.motion.third_order_steps import Problem, extremal_profiles
+from core.motion.third_order_steps import extremal, of_duration
 
 SYNC = {
     "time": ruckig.Synchronization.Time,
@@ -156,7 +156,7 @@ def test_every_extremal_case_occurs_and_equals_ruckig() -> None:
         if theirs is None:
             continue
         axis = ThirdOrderAxis(*(float(x[0]) for x in state))
-        T, _ = axis.timing()
+        T, _ = ThirdOrderAxis.timings([axis])[0]
         assert T == pytest.approx(theirs.duration, abs=1e-8), state
         compared += 1
         best = min(axis.extremal(), key=lambda item: item[0])[1]
@@ -221,13 +221,29 @@ def test_phase_synchronization_follows_ruckig_where_it_holds() -> None:
     assert held >= 150
 
 
-def test_step_one_profiles_end_on_the_target() -> None:
-    for state in random_states(47, 300, 1, beyond=False):
-        args = [float(x[0]) for x in state]
-        p0, v0, a0, pf, vf, af, V, A, J = args
-        for T, phases in extremal_profiles(Problem(pf - p0, v0, a0, vf, af, V, A, J)):
-            assert sum(dt for dt, _ in phases) == pytest.approx(T)
-            assert min(dt for dt, _ in phases) >= 0.0
+def test_steps_end_on_the_target_and_combine_within_the_limits() -> None:
+    """Step 1's profiles add up to their durations and end on the target; step 2's profile of
+    any duration between the minimum and the next extremal one takes exactly that long."""
+    for state in random_states(47, 300, 1):
+        axis = ThirdOrderAxis(*(float(x[0]) for x in state))
+        if abs(axis.vf - axis.af * abs(axis.af) / (2 * axis.jmax)) > axis.vmax:
+            continue  # a target state the limits cannot arrive in (refused by the planner)
+        _, _, args = axis._problem()  # after any brake
+        V, A, J = args[5:]
+        durations, profiles, n = extremal(*args)
+        assert n >= 1
+        for k in range(n):
+            assert profiles[k, :, 0].sum() == pytest.approx(durations[k])
+            assert profiles[k, :, 0].min() >= 0.0
+        T = durations[0] * 1.5 + 0.1
+        phases, count = of_duration(T, *args)
+        if count < 0:  # a blocked duration: no profile, and the axis says so
+            tb = sum(dt for dt, _ in brake_phases(axis.v0, axis.a0, V, A, J))
+            _, blocked = ThirdOrderAxis.timings([axis])[0]
+            assert any(lo < T + tb < hi for lo, hi in blocked)
+            continue
+        assert phases[:count, 0].sum() == pytest.approx(T, rel=1e-12)
+        assert abs(phases[:count, 1]).max() <= J * (1 + 1e-12)
 
 
 def test_bad_third_order_input() -> None:

@@ -135,16 +135,23 @@ class Profile:
         and every instant where the velocity is 0 inside a phase.
         """
         end = self.total if until is None else max(float(until), self.total)
-        times = [*self.start.tolist(), self.total, end]
+        p_end, v_end = float(self.end[0]), float(self.end[1])
+        # (time, position) candidates: the phase starts, the arrival, the end of the window
+        best = [(0.0, float(self.position[0])), (self.total, p_end)]
+        best.append((end, p_end + (end - self.total) * v_end))
         for k in range(self.start.size):
+            p, v, a, j = (
+                float(x[k]) for x in (self.position, self.velocity, self.acceleration, self.jerk)
+            )
+            best.append((float(self.start[k]), p))
             # v(τ) = v_k + a_k·τ + j_k·τ²/2 = 0 inside the phase
-            for tau in _quadratic_roots(self.jerk[k] / 2.0, self.acceleration[k], self.velocity[k]):
+            for tau in _quadratic_roots(j / 2.0, a, v):
                 if 0.0 < tau < self.duration[k]:
-                    times.append(float(self.start[k] + tau))
-        t = np.array(times)
-        p = evaluate_profiles([self], t)[0][0]
-        lo, hi = int(np.argmin(p)), int(np.argmax(p))
-        return float(p[lo]), float(t[lo]), float(p[hi]), float(t[hi])
+                    x = p + tau * (v + tau * (a / 2.0 + tau * j / 6.0))
+                    best.append((float(self.start[k]) + tau, x))
+        lo = min(best, key=lambda item: item[1])
+        hi = max(best, key=lambda item: item[1])
+        return lo[1], lo[0], hi[1], hi[0]
 
 
 def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
@@ -249,7 +256,10 @@ def evaluate_profiles(
     for i, prof in enumerate(profiles):
         n = count[i] = prof.start.size
         start[i, :n] = prof.start
-        table[i, :n] = np.c_[prof.position, prof.velocity, prof.acceleration, prof.jerk]
+        table[i, :n, 0] = prof.position
+        table[i, :n, 1] = prof.velocity
+        table[i, :n, 2] = prof.acceleration
+        table[i, :n, 3] = prof.jerk
         total[i] = prof.total
     end = np.array([p.end for p in profiles]) if ends is None else np.asarray(ends, float)
     t = np.ascontiguousarray(times, dtype=np.float64)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 __all__ = ["polyval", "real_roots"]
@@ -27,49 +26,40 @@ ROOT_RTOL = 1e-13
 
 @njit(**_JIT)
 def polyval(c, x):
-    """``c[0]·x^n + ... + c[n]`` (Horner)."""
-    r = 0.0
-    for a in c:
-        r = r * x + a
-    return r
+    """``c[0]·x^4 + ... + c[4]`` (Horner) for a 5-tuple ``c`` (leading zeros for lower degrees)."""
+    return (((c[0] * x + c[1]) * x + c[2]) * x + c[3]) * x + c[4]
 
 
 @njit(**_JIT)
 def _magnitude(c, x):
-    r, ax = 0.0, abs(x)
-    for a in c:
-        r = r * ax + abs(a)
-    return r
+    ax = abs(x)
+    return (((abs(c[0]) * ax + abs(c[1])) * ax + abs(c[2])) * ax + abs(c[3])) * ax + abs(c[4])
 
 
 @njit(**_JIT)
 def _derivative(c):
-    n = c.size - 1
-    d = np.empty(n)
-    for k in range(n):
-        d[k] = c[k] * (n - k)
-    return d
+    return 0.0, 4.0 * c[0], 3.0 * c[1], 2.0 * c[2], c[3]
 
 
 @njit(**_JIT)
-def _quadratic(a, b, c, lo, hi, out):
-    """Roots of ``a·x² + b·x + c`` in ``[lo, hi]`` into ``out``, sorted; their count."""
-    n = 0
+def _quadratic(a, b, c, lo, hi, out, at):
+    """Roots of ``a·x² + b·x + c`` in ``[lo, hi]`` into ``out[at:]``, sorted; the new end."""
+    n = at
     if a == 0.0:
         if b != 0.0 and lo <= -c / b <= hi:
-            out[0] = -c / b
-            n = 1
+            out[n] = -c / b
+            n += 1
         return n
     disc = b * b - 4.0 * a * c
     if disc < 0.0:
         # a double root lost to rounding shows as a slightly negative discriminant
         if disc < -1e-14 * (b * b + abs(4.0 * a * c)):
-            return 0
+            return n
         disc = 0.0
     q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
     r1, r2 = (q / a, c / q) if q != 0.0 else (0.0, 0.0)
     for r in (min(r1, r2), max(r1, r2)):
-        if lo <= r <= hi and (n == 0 or r != out[n - 1]):
+        if lo <= r <= hi and (n == at or r != out[n - 1]):
             out[n] = r
             n += 1
     return n
@@ -77,7 +67,12 @@ def _quadratic(a, b, c, lo, hi, out):
 
 @njit(**_JIT)
 def _bracketed(c, d, a, b, fa):
-    """The root of ``c`` in ``[a, b]`` where ``c`` changes sign once (``fa = c(a)``)."""
+    """The root of ``c`` in ``[a, b]`` where ``c`` changes sign once (``fa = c(a)``).
+
+    Newton from the midpoint, the bracket shrunk at every step; a Newton step that leaves it
+    is replaced by bisection. Converged when a Newton step moves less than 2 ulp (tested before
+    the bracket, which one-sided convergence pins to the iterate itself).
+    """
     x = 0.5 * (a + b)
     for _ in range(100):
         fx = polyval(c, x)
@@ -88,69 +83,67 @@ def _bracketed(c, d, a, b, fa):
         else:
             b = x
         dx = polyval(d, x)
-        step = x - fx / dx if dx != 0.0 else math.nan
-        x_new = step if a < step < b else 0.5 * (a + b)
-        if abs(x_new - x) <= 4e-16 * max(abs(x), 1e-300) or b - a <= 4e-16 * max(abs(a), abs(b)):
-            return x_new
-        x = x_new
+        if dx != 0.0:
+            step = x - fx / dx
+            if abs(step - x) <= 4.5e-16 * abs(x) + 1e-300:
+                return min(max(step, a), b)
+            if a < step < b:
+                x = step
+                continue
+        x = 0.5 * (a + b)
+        if b - a <= 4.5e-16 * max(abs(a), abs(b)):
+            return x
     return x
 
 
 @njit(**_JIT)
-def _isolate(c, d, lo, crit, ncrit, hi, out):
-    """Roots of ``c`` in ``[lo, hi]`` given the sorted roots ``crit[:ncrit]`` of ``d = c'``."""
-    cuts = np.empty(ncrit + 2)
-    cuts[0] = lo
-    m = 1
-    for k in range(ncrit):
-        if lo < crit[k] < hi:
-            cuts[m] = crit[k]
-            m += 1
-    cuts[m] = hi
-    m += 1
-    n = 0
-    prev = polyval(c, cuts[0])
-    for k in range(m):
-        x = cuts[k]
-        fx = polyval(c, x) if k else prev
+def _isolate(c, d, lo, hi, crit, start, stop, out, at):
+    """Roots of ``c`` in ``[lo, hi]`` into ``out[at:]``, given the sorted roots
+    ``crit[start:stop]`` of ``d = c'``; the new end."""
+    n = at
+    prev_x, prev = lo, polyval(c, lo)
+    k = start
+    while True:
+        x = crit[k] if k < stop else hi
+        if k < stop and not lo < x < hi:
+            k += 1
+            continue
+        fx = polyval(c, x) if k > start or x != lo else prev
+        if k == start and abs(prev) <= ROOT_RTOL * _magnitude(c, lo):
+            out[n] = lo  # a root at the lower end
+            n += 1
         if abs(fx) <= ROOT_RTOL * _magnitude(c, x):
-            if n == 0 or out[n - 1] != x:  # a root at a cut: an end, or a tangency
+            if n == at or out[n - 1] != x:  # a root at a cut: a tangency, or the upper end
                 out[n] = x
                 n += 1
-        elif k and prev != 0.0 and (prev < 0.0) != (fx < 0.0):
-            r = _bracketed(c, d, cuts[k - 1], x, prev)
-            if n == 0 or out[n - 1] != r:
+        elif (
+            prev != 0.0
+            and (prev < 0.0) != (fx < 0.0)
+            and abs(prev) > ROOT_RTOL * _magnitude(c, prev_x)
+        ):
+            r = _bracketed(c, d, prev_x, x, prev)
+            if n == at or out[n - 1] != r:
                 out[n] = r
                 n += 1
-        prev = fx
-    return n
+        if k >= stop:
+            return n
+        prev_x, prev = x, fx
+        k += 1
 
 
 @njit(**_JIT)
-def real_roots(coefficients, lo, hi, out):
-    """Sorted real roots of ``c[0]·x^n + ... + c[n]`` (``n <= 4``) in ``[lo, hi]``.
+def real_roots(c, lo, hi, out):
+    """Sorted real roots of ``c[0]·x^4 + ... + c[4]`` (a 5-tuple; leading zeros lower the
+    degree) in ``[lo, hi]``, into ``out`` (length >= 12: the first 8 entries are workspace);
+    returns their count, the roots being ``out[8:8 + count]``.
 
-    Leading zero coefficients lower the degree; a polynomial identically zero has no isolated
-    roots. The roots go to ``out`` (length >= 4); returns their count.
+    A polynomial identically zero has no isolated roots.
     """
-    k = 0
-    while k < coefficients.size and coefficients[k] == 0.0:
-        k += 1
-    c = coefficients[k:]
-    degree = c.size - 1
-    if degree <= 0 or lo > hi:
+    if lo > hi or (c[0] == 0.0 and c[1] == 0.0 and c[2] == 0.0 and c[3] == 0.0):
         return 0
-    if degree == 1:
-        return _quadratic(0.0, c[0], c[1], lo, hi, out)
-    if degree == 2:
-        return _quadratic(c[0], c[1], c[2], lo, hi, out)
     d1 = _derivative(c)
-    crit = np.empty(4)
-    if degree == 3:
-        ncrit = _quadratic(d1[0], d1[1], d1[2], lo, hi, crit)
-    else:
-        d2 = _derivative(d1)
-        inner = np.empty(4)
-        ninner = _quadratic(d2[0], d2[1], d2[2], lo, hi, inner)
-        ncrit = _isolate(d1, d2, lo, inner, ninner, hi, crit)
-    return _isolate(c, d1, lo, crit, ncrit, hi, out)
+    d2 = _derivative(d1)
+    # roots of p'' (a quadratic) -> of p' (a cubic) between them -> of p between those
+    n2 = _quadratic(d2[2], d2[3], d2[4], lo, hi, out, 0)
+    n1 = _isolate(d1, d2, lo, hi, out, 0, n2, out, 4)
+    return _isolate(c, d1, lo, hi, out, 4, n1, out, 8) - 8

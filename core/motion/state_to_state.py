@@ -379,8 +379,9 @@ def plan_state_to_state(
 
 def _signed_peak(values: FloatArray, last: float) -> float:
     """The value of largest magnitude (the first such), with its sign."""
-    candidates = np.r_[values, last]
-    return float(candidates[int(np.argmax(np.abs(candidates)))]) + 0.0
+    k = int(np.argmax(np.abs(values)))
+    peak = float(values[k]) if abs(values[k]) >= abs(last) else float(last)
+    return peak + 0.0
 
 
 def _overshoots(profile: Profile, extrema: FloatArray, start: float, target: float) -> bool:

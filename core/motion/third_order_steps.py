@@ -180,7 +180,7 @@ def _c0(pd, v0, a0, af, A, J, K):
 def _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, n):
     """Append the up candidates of every step-1 case to ``cand[n:]``; the new count."""
     K = J * (vf - v0) + 0.5 * (a0 * a0 - af * af)
-    roots = np.empty(4)
+    roots = np.empty(12)  # real_roots' workspace, then its roots from index 8
     cand[n] = 0.0  # the empty profile: the start is the target state already
     n += 1
     if _vel(cand[n], v0, a0, vf, af, V, A, J, pd, math.nan):
@@ -189,35 +189,34 @@ def _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, n):
     # c1 = 6J²·pd + 6J·(a0 - af)·v0 - 6K·af - 2a0³ + 3a0²·af - af³, and x, y = (u ± K/u)/2
     c1 = 6 * J * J * pd + 6 * J * (a0 - af) * v0 - 6 * K * af - 2 * a0**3
     c1 += 3 * a0 * a0 * af - af**3
-    c = np.array([3.0, 0.0, 12.0 * (2 * J * v0 + K - a0 * a0), -2.0 * c1, -3.0 * K * K])
+    c = (3.0, 0.0, 12.0 * (2 * J * v0 + K - a0 * a0), -2.0 * c1, -3.0 * K * K)
     for k in range(real_roots(c, 0.0, 2.0 * A * (1 + 1e-9), roots)):
-        u = roots[k]
+        u = roots[8 + k]
         if u > 0.0:
             _up(cand[n], a0, af, J, 0.5 * (u + K / u), 0.5 * (K / u - u), 0.0, 0.0)
             n += 1
     c0 = _c0(pd, v0, a0, af, A, J, K)
     # acc0: x = A, t1 = (K - A² + y²)/(J·A), a quartic in the trough y
     h = 2 * J * v0 + 2 * K - a0 * a0
-    c = np.array([3.0, -6 * A, 3 * (A * A + h), -6 * A * h, c0 + 6 * J * K * v0 + 3 * K * K])
-    c[4] -= 3 * K * a0 * a0
+    c = (3.0, -6 * A, 3 * (A * A + h), -6 * A * h, c0 + 6 * J * K * v0 + 3 * K * (K - a0 * a0))
     for k in range(real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9), roots)):
-        y = roots[k]
+        y = roots[8 + k]
         _up(cand[n], a0, af, J, A, y, (K - A * A + y * y) / (J * A), 0.0)
         n += 1
     # acc1: y = -A, t5 = (x² - A² - K)/(J·A), a quartic in the peak x
     h = 2 * J * v0 - a0 * a0
-    c = np.array([3.0, 6 * A, 3 * (A * A + h), 6 * A * h, c0 - 6 * J * K * v0 - 3 * K * K])
-    c[4] += 3 * K * a0 * a0
+    c = (3.0, 6 * A, 3 * (A * A + h), 6 * A * h, c0 - 6 * J * K * v0 - 3 * K * (K - a0 * a0))
     for k in range(real_roots(c, -A * (1 + 1e-9), A * (1 + 1e-9), roots)):
-        x = roots[k]
+        x = roots[8 + k]
         _up(cand[n], a0, af, J, x, -A, 0.0, (x * x - A * A - K) / (J * A))
         n += 1
     # acc0_acc1: x = A, y = -A, a quadratic in t1 and t5 = t1 - K/(J·A)
     q0 = c0 + 12 * A**4 + 18 * A * A * J * v0 - 9 * A * A * a0 * a0
     q0 += -6 * J * K * v0 - 3 * K * K + 3 * K * a0 * a0
-    c = np.array([6 * A * A * J * J, 6 * A * J * (3 * A * A + 2 * J * v0 - a0 * a0), q0])
-    for k in range(real_roots(c, 0.0, math.inf, roots)):
-        _up(cand[n], a0, af, J, A, -A, roots[k], roots[k] - K / (J * A))
+    c = (0.0, 0.0, 6 * A * A * J * J, 6 * A * J * (3 * A * A + 2 * J * v0 - a0 * a0), q0)
+    for k in range(real_roots(c, 0.0, 4.0 * V / A, roots)):  # A·t1 <= 2V, with room
+        t1 = roots[8 + k]
+        _up(cand[n], a0, af, J, A, -A, t1, t1 - K / (J * A))
         n += 1
     return n
 

@@ -66,14 +66,17 @@ def _quadratic(a, b, c, lo, hi, out, at):
 
 
 @njit(**_JIT)
-def _bracketed(c, d, a, b, fa):
-    """The root of ``c`` in ``[a, b]`` where ``c`` changes sign once (``fa = c(a)``).
+def _bracketed(c, d, a, b, fa, fb):
+    """The root of ``c`` in ``[a, b]`` where ``c`` changes sign once (``fa = c(a)``,
+    ``fb = c(b)``).
 
-    Newton from the midpoint, the bracket shrunk at every step; a Newton step that leaves it
-    is replaced by bisection. Converged when a Newton step moves less than 2 ulp (tested before
-    the bracket, which one-sided convergence pins to the iterate itself).
+    Newton from the secant point, the bracket shrunk at every step; a Newton step that leaves
+    it is replaced by bisection. Converged when a Newton step moves less than 2 ulp (tested
+    before the bracket, which one-sided convergence pins to the iterate itself).
     """
-    x = 0.5 * (a + b)
+    x = a - fa * (b - a) / (fb - fa)
+    if not a < x < b:
+        x = 0.5 * (a + b)
     for _ in range(100):
         fx = polyval(c, x)
         if fx == 0.0:
@@ -121,7 +124,7 @@ def _isolate(c, d, lo, hi, crit, start, stop, out, at):
             and (prev < 0.0) != (fx < 0.0)
             and abs(prev) > ROOT_RTOL * _magnitude(c, prev_x)
         ):
-            r = _bracketed(c, d, prev_x, x, prev)
+            r = _bracketed(c, d, prev_x, x, prev, fx)
             if n == at or out[n - 1] != r:
                 out[n] = r
                 n += 1

@@ -264,3 +264,38 @@ def test_bad_third_order_input() -> None:
         InvalidInput, match=r"max_jerk.0 = -1 must be a finite number in \(0, 1000000\]"
     ):
         plan_state_to_state(**{**body, "max_jerk": [-1.0]})
+
+
+def test_extreme_magnitudes_give_a_plan_or_a_domain_error() -> None:
+    """Limits and states across the accepted ranges (1e-9 .. 1e6, subnormal distances): every
+    request is planned with finite samples, or refused with a DomainError (a 422), never
+    another exception (a 500)."""
+    from itertools import product
+
+    from core.errors import DomainError
+
+    planned = 0
+    for vm, am, jm, pf, v0, a0 in product(
+        (1e-9, 1.0, 1e3),
+        (1e-9, 1.0, 1e4),
+        (None, 1e-9, 1.0, 1e6),
+        (1e-320, 1.0, 1e6),
+        (0.0, -1e3, 0.5),
+        (0.0, 1e4, -1.0),
+    ):
+        try:
+            r = plan_state_to_state(
+                current_position=[0.0],
+                target_position=[pf],
+                current_velocity=[v0],
+                current_acceleration=None if jm is None else [a0],
+                max_velocity=vm,
+                max_acceleration=am,
+                max_jerk=jm,
+                samples=3,
+            )
+        except DomainError:
+            continue
+        assert np.all(np.isfinite(r.position)) and np.all(np.isfinite(r.velocity))
+        planned += 1
+    assert planned >= 100

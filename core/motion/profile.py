@@ -127,6 +127,21 @@ class Profile:
             self.total,
         )
 
+    def peaks(self) -> tuple[float, float]:
+        """The signed velocity and acceleration of largest magnitude over the profile (the
+        first such): at phase boundaries, or where the acceleration crosses 0 inside a ramp."""
+        v_best, a_best = float(self.end[1]), float(self.end[2])
+        for k in range(self.start.size - 1, -1, -1):
+            v, a, j = float(self.velocity[k]), float(self.acceleration[k]), float(self.jerk[k])
+            a_end = a + j * float(self.duration[k])
+            candidates = [v, v - 0.5 * a * a / j] if j != 0.0 and a * a_end < 0.0 else [v]
+            for x in candidates:
+                if abs(x) >= abs(v_best):
+                    v_best = x
+            if abs(a) >= abs(a_best):
+                a_best = a
+        return v_best + 0.0, a_best + 0.0
+
     def extrema(self, until: float | None = None) -> tuple[float, float, float, float]:
         """Least and greatest position and when: ``(p_min, t_min, p_max, t_max)``, [m] and [s].
 

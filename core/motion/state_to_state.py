@@ -359,8 +359,8 @@ def plan_state_to_state(
         axis_durations=durations,
         duration=total,
         phase_times=[t[1] for t in timing],
-        peak_velocity=np.array([_signed_peak(p.velocity, p.end[1]) for p in profiles]),
-        peak_acceleration=np.array([_signed_peak(p.acceleration, 0.0) for p in profiles]),
+        peak_velocity=np.array([p.peaks()[0] for p in profiles]),
+        peak_acceleration=np.array([p.peaks()[1] for p in profiles]),
         phases=[p.phases() for p in profiles],
         overshoot=[_overshoots(p, extrema[i], c[i], g[i]) for i, p in enumerate(profiles)],
         position_extrema=extrema,
@@ -375,13 +375,6 @@ def plan_state_to_state(
         jerk=None if max_jerk is None else jerk,
         profiles=tuple(profiles),
     )
-
-
-def _signed_peak(values: FloatArray, last: float) -> float:
-    """The value of largest magnitude (the first such), with its sign."""
-    k = int(np.argmax(np.abs(values)))
-    peak = float(values[k]) if abs(values[k]) >= abs(last) else float(last)
-    return peak + 0.0
 
 
 def _overshoots(profile: Profile, extrema: FloatArray, start: float, target: float) -> bool:

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from core import conventions as cv
 from core.errors import Infeasible, InvalidInput
+from core.motion import second_order, third_order
 from core.motion.inputs import (
     check_target_accelerations,
     check_targets,
@@ -51,12 +52,13 @@ from core.motion.inputs import (
 )
 from core.motion.planner import _axis_values, _fmt, _positions, sample_times
 from core.motion.profile import Phase, Profile, evaluate_profiles
+from core.motion.profile import _evaluate as evaluate_kernel
 from core.motion.second_order import SecondOrderAxis
 from core.motion.synchronize import synchronize
 from core.motion.third_order import ThirdOrderAxis
 from core.motion.waypoints import Passage, plan_waypoints
 
-__all__ = ["StateToStatePlan", "plan_state_to_state"]
+__all__ = ["StateToStatePlan", "kernels_ready", "plan_state_to_state"]
 
 FloatArray = NDArray[np.float64]
 
@@ -157,6 +159,17 @@ def _check_position_limits(
                     loc=("position_limits", side, i),
                 )
     return extrema
+
+
+def kernels_ready() -> bool:
+    """Whether this process has the compiled kernels of the state-to-state planners.
+
+    They are numba functions with ``cache=True``: the first plan that needs them compiles them
+    (tens of seconds for the third order on a machine without numba's on-disk cache) or loads
+    them (a fraction of a second); a caller that must not stall can plan elsewhere until then.
+    """
+    kernels = (evaluate_kernel, second_order.timings, third_order.timings)
+    return all(kernel.signatures for kernel in kernels)
 
 
 def _axis_factory(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None):

@@ -13,6 +13,7 @@ from starlette.concurrency import run_in_threadpool
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
 from core.motion import StateToStatePlan, TrajectoryPlan, plan_state_to_state, plan_trapezoid
+from core.motion.state_to_state import kernels_ready
 from schemas.plan import ClearanceOut, PlanRequest, PlanResponse
 from service.deps import RecorderDep, record_and_respond
 from service.recorder import Recorder
@@ -190,8 +191,10 @@ INLINE_VALUES = 100_000
 
 
 def _light(body: PlanRequest) -> bool:
-    """A plan cheap enough to compute inline: bounded sampling, no clearance check and no
-    waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds)."""
+    """A plan cheap enough to compute inline: bounded sampling, no clearance check, no
+    waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds) and, for a
+    state-to-state plan, its compiled kernels already in this process (the first such plan
+    compiles or loads them: up to tens of seconds, which must not hold the event loop)."""
     axes = len(body.current_position) if body.current_position is not None else 3
     count = body.samples if body.samples is not None else None
     if body.at_times is not None:
@@ -199,6 +202,7 @@ def _light(body: PlanRequest) -> bool:
     if body.sample_period is None and count is None:
         count = 101
     simple = not body.clearance and body.waypoints is None
+    simple = simple and (not _is_state_to_state(body) or kernels_ready())
     return simple and count is not None and count * axes <= INLINE_VALUES
 
 

@@ -1,4 +1,4 @@
-"""Wire contract of ``POST /plan`` (SPEC §4, seed §4). Units: see ``core.conventions``.
+"""Wire contract of ``POST /plan`` (SPEC §4 and §14, seed §4). Units: see ``core.conventions``.
 
 The schema checks each field alone (types, finiteness, bounds, list lengths); the rules that tie
 fields together (which fields make a mode, equal axis counts, at most one sampling option, the
@@ -97,13 +97,16 @@ _CRANE = {
 
 
 class PlanRequest(RequestModel):
-    """A rest-to-rest move of 1 to 16 axes with the n-period trapezoid.
+    """A move of 1 to 16 axes: rest to rest with the n-period trapezoid, or state to state.
 
     Modes: ``duration`` + ``n`` (the paper's; limits, if given, are checked), or
     ``max_velocity`` + ``max_acceleration`` (minimum time; optionally with ``n``, or with
-    ``duration`` to stretch the move to exactly that long). Sampling: at most one of
-    ``samples``, ``sample_period``, ``at_times`` (default 101 samples), at most 1,000,000
-    sample-axis values.
+    ``duration`` to stretch the move to exactly that long). Any of ``current_velocity``,
+    ``target_velocity``, ``current_acceleration``, ``target_acceleration``, ``max_jerk``,
+    ``waypoints`` or ``position_limits`` plans a time-optimal state-to-state move instead
+    (SPEC §14, ``core.motion.state_to_state``; ``duration``, ``n``, ``compare_n`` and
+    ``clearance`` are then refused). Sampling: at most one of ``samples``, ``sample_period``,
+    ``at_times`` (default 101 samples), at most 1,000,000 sample-axis values.
     """
 
     model_config = ConfigDict(json_schema_extra={"examples": [_PAPER, _MIN_TIME, _FAMILY, _CRANE]})

@@ -14,7 +14,8 @@ import numpy as np
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
-from core.motion import TrajectoryPlan, plan_trapezoid
+from core.motion import StateToStatePlan, TrajectoryPlan, plan_state_to_state, plan_trapezoid
+from core.motion.state_to_state import kernels_ready
 from schemas.plan import ClearanceOut, PlanRequest
 
 CRANE_AXES = ["travel", "lift", "fork"]
@@ -100,16 +101,100 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
     }
 
 
+#: Request fields that ask for a state-to-state plan instead of the n-period family.
+STATE_TO_STATE_FIELDS = (
+    "current_velocity",
+    "target_velocity",
+    "current_acceleration",
+    "target_acceleration",
+    "max_jerk",
+    "waypoints",
+    "position_limits",
+)
+
+
+def _is_state_to_state(body: PlanRequest) -> bool:
+    """Any state-to-state field present (even all zeros) selects the state-to-state planner."""
+    return any(getattr(body, name) is not None for name in STATE_TO_STATE_FIELDS)
+
+
+def _state_to_state(body: PlanRequest, axes: _Axes) -> StateToStatePlan:
+    """The request's state-to-state plan (``core.motion.state_to_state``)."""
+    limits = body.position_limits
+    return plan_state_to_state(
+        current_position=axes.current,
+        target_position=axes.target,
+        max_velocity=axes.max_velocity,
+        max_acceleration=axes.max_acceleration,
+        current_velocity=body.current_velocity,
+        target_velocity=body.target_velocity,
+        current_acceleration=body.current_acceleration,
+        target_acceleration=body.target_acceleration,
+        max_jerk=body.max_jerk,
+        position_limits=None if limits is None else (limits.min, limits.max),
+        waypoints=body.waypoints,
+        synchronization=body.synchronization,
+        samples=body.samples,
+        sample_period=body.sample_period,
+        at_times=body.at_times,
+        duration=body.duration,
+        n=body.n,
+        compare_n=body.compare_n,
+        clearance=body.clearance,
+    )
+
+
+def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
+    """The ``PlanResponse`` body of a state-to-state plan (same encoding as :func:`_payload`)."""
+    c = np.ascontiguousarray
+    samples = {
+        "time": c(plan.time),
+        "position": c(plan.position),
+        "velocity": c(plan.velocity),
+        "acceleration": c(plan.acceleration),
+    }
+    if plan.jerk is not None:
+        samples["jerk"] = c(plan.jerk)
+    return {
+        "mode": plan.mode,
+        "synchronization": plan.synchronization,
+        "duration": plan.duration,
+        "current_position": c(plan.current_position),
+        "target_position": c(plan.target_position),
+        "axis_durations": c(plan.axis_durations),
+        "n": plan.n,
+        "phase_times": plan.phase_times,
+        "peak_velocity": c(plan.peak_velocity),
+        "peak_acceleration": c(plan.peak_acceleration),
+        "axes": None,
+        "clearance": None,
+        "samples": samples,
+        "alternatives": None,
+        "profile": plan.profile,
+        "phases": [[dataclasses.asdict(ph) for ph in axis] for axis in plan.phases],
+        "overshoot": plan.overshoot,
+        "position_extrema": c(plan.position_extrema),
+        "minimum_durations": None if plan.minimum_durations is None else c(plan.minimum_durations),
+        "blocked_intervals": plan.blocked_intervals,
+        "synchronization_fallback": plan.synchronization_fallback,
+        "waypoints": None
+        if plan.waypoints is None
+        else [dataclasses.asdict(w) for w in plan.waypoints],
+    }
+
+
 #: Sample-axis values up to which a plan is computed on the event loop (about 2 ms of work).
 INLINE_VALUES = 100_000
 
 
 def inline(body: PlanRequest) -> bool:
-    """A plan cheap enough to compute on the event loop: bounded sampling and no clearance.
+    """A plan cheap enough to compute on the event loop: bounded sampling, no clearance check,
+    no waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds) and,
+    for a state-to-state plan, its compiled kernels already in this process (the first such
+    plan compiles or loads them: up to tens of seconds, which must not hold the event loop).
 
     A typical plan takes a millisecond or two; the hop to the thread pool costs about as much
-    again (bench/bench_plan.py), so light plans run inline and only large samplings and
-    clearance checks, which could hold the event loop for tens of milliseconds, go to the pool.
+    again (bench/bench_plan.py), so light plans run inline and only the others go to the pool.
     """
     axes = len(body.current_position) if body.current_position is not None else 3
     count = body.samples if body.samples is not None else None
@@ -117,17 +202,27 @@ def inline(body: PlanRequest) -> bool:
         count = len(body.at_times)
     if body.sample_period is None and count is None:
         count = 101
-    return not body.clearance and count is not None and count * axes <= INLINE_VALUES
+    simple = not body.clearance and body.waypoints is None
+    simple = simple and (not _is_state_to_state(body) or kernels_ready())
+    return simple and count is not None and count * axes <= INLINE_VALUES
 
 
 def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
-    """Plan a rest-to-rest move with the n-period trapezoid and sample it.
+    """Plan a move of 1 to 16 axes and sample it.
 
-    The paper's mode (``duration`` + ``n``), or minimum time within ``max_velocity`` and
-    ``max_acceleration`` (optionally for a given ``n``, or stretched to a given ``duration``),
-    with ``phase``, ``time`` or ``none`` synchronization across axes.
+    Rest to rest, the paper's n-period trapezoid: the paper's mode (``duration`` + ``n``), or
+    minimum time within ``max_velocity`` and ``max_acceleration`` (optionally for a given
+    ``n``, or stretched to a given ``duration``). From any state to any state
+    (``current_velocity``, ``target_velocity``, accelerations), jerk-limited with ``max_jerk``,
+    through ``waypoints`` and within ``position_limits``: the time-optimal profile. With
+    ``phase``, ``time`` or ``none`` synchronization across axes.
     """
     axes = _axes(body, warehouse)
+    if _is_state_to_state(body):
+        out = _state_to_state_payload(_state_to_state(body, axes))
+        if axes.names is not None:
+            out["axes"] = axes.names
+        return out
     result = plan_trapezoid(
         current_position=axes.current,
         target_position=axes.target,

@@ -156,7 +156,8 @@ def _replay(body: bytes, receive: Receive) -> Receive:
 
 
 class Warmup:
-    """Compiles the GJK kernels in a background thread; ``/ready`` is false until done."""
+    """Compiles the GJK kernels in a background thread (``/ready`` is false until done), then
+    the state-to-state planners'."""
 
     def __init__(self, enabled: bool) -> None:
         self.done = threading.Event()
@@ -178,8 +179,21 @@ class Warmup:
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why
             log.exception("GJK warm-up failed")
             self.error = f"{type(exc).__name__}: {exc}"
-        else:
-            self.done.set()
+            return
+        self.done.set()
+        # then the state-to-state planners' kernels (until they are in, such plans go to the
+        # thread pool: core.motion.state_to_state.kernels_ready)
+        try:
+            from core.motion import plan_state_to_state
+
+            for jerk in (None, 2.0):  # second order, third order
+                plan_state_to_state(
+                    current_position=[0.0, 0.0], target_position=[1.0, 2.0],
+                    max_velocity=1.0, max_acceleration=1.0, max_jerk=jerk,
+                    current_velocity=[0.1, 0.0], synchronization="time", samples=3,
+                )  # fmt: skip
+        except Exception:  # the plans compile their kernels themselves, later
+            log.exception("warming the state-to-state planners failed")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -248,3 +248,18 @@ def test_time_filters_must_be_iso_8601(client, value):
 def test_time_filters_accept_dates_and_offsets(client):
     for value in ("2026-03-01", "2026-03-01T08:00:00Z", "2026-03-01T08:00:00.5+02:00"):
         assert client.get("/recordings", params={"until": value}).status_code == 200
+
+
+def test_retention_removes_the_oldest_recordings_beyond_the_size_limit(make_client, settings):
+    with make_client(settings) as client:
+        ids = [post(client, "cycle-time", CYCLE).json()["recording_id"] for _ in range(4)]
+        assert drain(client) == 4
+        recorder = client.app.state.recorder
+        sizes = [recorder.get(i).size for i in ids]
+        recorder.settings = settings.model_copy(update={"retention_max_bytes": sum(sizes[2:])})
+        paths = [recorder.store.rrd(recorder.get(i)) for i in ids]
+        recorder.retention()
+        assert [client.get(f"/recordings/{i}").status_code for i in ids] == [404, 404, 200, 200]
+        assert not paths[0].exists() and not paths[1].exists() and paths[3].exists()
+        assert metric(client, "asrs_recordings_removed_total", reason="bytes") == 2
+        assert client.get("/recordings").json()["count"] == 2

@@ -18,7 +18,8 @@ from typing import Any
 import psycopg
 import psycopg_pool
 
-from service.recording.store import SCHEMA, Done, Row, Store, StoreError
+from service.recording.rows import Done, Row, StoreError
+from service.recording.store import SCHEMA, Store
 
 #: [s] to open a connection, and the longest a statement may take: a database that does not
 #: answer fails the request's recording, not the request.

@@ -34,7 +34,8 @@ from typing import Any
 from service.metrics import Metrics, StoreCollector, multiprocess
 from service.recording.committer import Committer
 from service.recording.pool import WorkerPool
-from service.recording.store import Row, Store, StoreError, open_store
+from service.recording.rows import Row, StoreError
+from service.recording.store import Store, open_store
 from service.settings import Settings
 
 log = logging.getLogger("asrs_motion.recorder")

@@ -32,7 +32,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from service.recording.store import Done, Row, Store, StoreError, day_of
+from service.recording.rows import Done, Row, StoreError, day_of
+from service.recording.store import Store
 
 log = logging.getLogger("asrs_motion.store")
 

@@ -35,7 +35,8 @@ import uuid
 from typing import Any
 
 from service.endpoints import ENDPOINTS
-from service.recording.store import MAX_ATTEMPTS, Done, Job, Store, StoreError, open_store
+from service.recording.rows import Done, Job, StoreError
+from service.recording.store import MAX_ATTEMPTS, Store, open_store
 from service.settings import Settings
 
 log = logging.getLogger("asrs_motion.worker")

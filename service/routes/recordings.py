@@ -18,7 +18,7 @@ from pydantic import Field
 from schemas.common import ResponseModel
 from service.deps import RecorderDep
 from service.errors import error_body
-from service.recording.store import Row, StoreError, iso_utc
+from service.recording.rows import Row, StoreError, iso_utc
 
 router = APIRouter(tags=["recordings"])
 

@@ -182,7 +182,7 @@ def test_a_worker_waits_out_a_store_outage(settings, request):
 
 
 def _failing(store) -> bool:
-    from service.recording.store import StoreError
+    from service.recording.rows import StoreError
 
     try:
         store.probe()

@@ -12,8 +12,9 @@ import time
 import pytest
 
 from service.recording.postgres import PostgresStore
+from service.recording.rows import Done, StoreError
 from service.recording.sqlite import SqliteStore
-from service.recording.store import MAX_ATTEMPTS, Done, StoreError
+from service.recording.store import MAX_ATTEMPTS
 
 DAY_NS = 86_400 * 10**9
 

@@ -260,3 +260,42 @@ def test_with_the_database_gone_requests_are_answered_and_it_all_recovers(
             assert r.status_code == 200, (rid, r.text)
     finally:
         assert service.stop() == 0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_two_services_on_one_recordings_dir_one_restarted_under_load(tmp_path):
+    """Two services share one embedded store; one is stopped and started again while both are
+    loaded: neither takes the other's work, every id either acknowledged is kept once."""
+    rec = tmp_path / "rec"
+    a = Service(tmp_path / "a.log", ASRS_RECORDINGS_DIR=str(rec))
+    b = Service(tmp_path / "b.log", ASRS_RECORDINGS_DIR=str(rec))
+    restarted = []
+
+    def restart_b() -> None:
+        b.kill()  # SIGKILL: its render workers die with it, mid-batch
+        restarted.append(Service(tmp_path / "b2.log", ASRS_RECORDINGS_DIR=str(rec)))
+
+    try:
+        acked, states = asyncio.run(burst([a.base, b.base], 1500, at={500: restart_b}))
+        assert restarted and set(states) <= {"kept", "no answer"}
+        assert states["kept"] == len(acked) == 1500
+        more, _ = asyncio.run(burst([restarted[0].base], 200))
+        store = open_store(Settings(recordings_dir=rec))
+        wait_for(lambda: store.pending()[0] == 0, 300, "the render workers to catch up")
+
+        def file_complete(rid, row):
+            path = store.rrd(row)
+            assert path is not None and path.stat().st_size == row.size, rid
+            assert rrd.is_complete(path), rid
+
+        try:
+            assert_all_kept_once(store, acked + more, file_complete, states["no answer"])
+        finally:
+            store.close()
+    finally:
+        assert a.stop() == 0
+        for s in restarted:
+            assert s.stop() == 0
+    for log in tmp_path.glob("*.log"):
+        assert "database is locked" not in log.read_text()

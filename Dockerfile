@@ -20,7 +20,8 @@ COPY pyproject.toml README.md ./
 COPY core ./core
 COPY schemas ./schemas
 COPY service ./service
-RUN python -m pip install --upgrade pip && python -m pip install . \
+COPY client ./client
+RUN python -m pip install --upgrade pip && python -m pip install '.[server]' \
     && rerun analytics disable \
     && python -c "from core.geometry import warmup; warmup()" \
     && useradd --create-home --uid 10001 asrs \

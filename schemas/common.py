@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
 from core import conventions as cv
 
@@ -57,9 +57,19 @@ class RequestModel(BaseModel):
 
 
 class ResponseModel(BaseModel):
-    """Base of every response body."""
+    """Base of every response body.
+
+    ``request_id`` is not on the wire: the Python client (``client``) sets it from the
+    response's ``X-Request-Id`` header, so that every result says which request it answers.
+    """
 
     model_config = ConfigDict(extra="forbid")
+    _request_id: str | None = PrivateAttr(default=None)
+
+    @property
+    def request_id(self) -> str | None:
+        """The ``X-Request-Id`` of the response this came from (set by the client)."""
+        return self._request_id
 
 
 class RecordedResponse(ResponseModel):

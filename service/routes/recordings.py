@@ -9,13 +9,12 @@ the filesystem. A row not drawn yet is drawn on demand, so a kept id always gets
 from __future__ import annotations
 
 from datetime import UTC, datetime, timedelta
-from typing import Annotated, Literal
+from typing import Annotated
 
 from fastapi import APIRouter, Path, Query
 from fastapi.responses import FileResponse, JSONResponse, Response
-from pydantic import Field
 
-from schemas.common import ResponseModel
+from schemas.recordings import RecordingInfo, RecordingList, RecordingStatus, RecordingStatusBody
 from service.deps import RecorderDep
 from service.errors import error_body
 from service.recording.rows import Row, StoreError, iso_utc
@@ -25,42 +24,6 @@ router = APIRouter(tags=["recordings"])
 ID_PATTERN = r"^[0-9a-f]{32}$"
 CURSOR_PATTERN = r"^[0-9]{1,20}-[0-9a-f]{32}$"
 MAX_PAGE = 1000
-
-RecordingStatus = Literal["pending", "kept", "failed"]
-
-
-class RecordingInfo(ResponseModel):
-    """One recording: where it is in its life, and how to fetch it."""
-
-    id: str = Field(description="recording id = request id (32 hex digits)")
-    endpoint: str = Field(description="the endpoint that was called, e.g. 'plan'")
-    created: str = Field(description="when the request was answered, ISO 8601 UTC")
-    size: int | None = Field(description="[bytes] size of the .rrd; null until kept")
-    status: RecordingStatus = Field(
-        description="'pending': recorded, not drawn yet (fetching it draws it now); 'kept': "
-        "drawn, the .rrd is complete; 'failed': it could not be drawn"
-    )
-    url: str = Field(description="where to GET the .rrd")
-
-
-class RecordingList(ResponseModel):
-    """A page of recordings, newest first."""
-
-    items: list[RecordingInfo]
-    count: int = Field(description="recordings matching the filters, over all pages")
-    next_cursor: str | None = Field(
-        description="pass as 'cursor' for the next (older) page; null on the last page"
-    )
-
-
-class RecordingStatusBody(ResponseModel):
-    """Returned instead of the file when it cannot be drawn."""
-
-    id: str
-    status: RecordingStatus
-    endpoint: str
-    created: str
-    detail: str
 
 
 def _info(row: Row) -> RecordingInfo:

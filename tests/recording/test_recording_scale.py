@@ -12,7 +12,6 @@ import asyncio
 import itertools
 import os
 import signal
-import socket
 import subprocess
 import sys
 from collections import Counter
@@ -25,6 +24,7 @@ from service.recording.store import open_store
 from service.settings import Settings
 from tests.pg import wait_for
 from tests.recording import rrd
+from tests.servers import Service
 
 ROOT = Path(__file__).resolve().parents[2]
 CYCLE = {
@@ -35,55 +35,6 @@ CYCLE = {
 PLAN = {"current_position": [0.0, 0.0], "target_position": [10.0, 4.0],
         "max_velocity": [2.0, 1.0], "max_acceleration": [1.0, 1.0]}  # fmt: skip
 BODIES = (("cycle-time", CYCLE), ("plan", PLAN))
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Service:
-    """``python -m service.serve`` on a free port, its output in a log file."""
-
-    def __init__(self, log: Path, workers: int = 1, **env: str) -> None:
-        self.port = free_port()
-        self.base = f"http://127.0.0.1:{self.port}"
-        self.log = log
-        full = {k: v for k, v in os.environ.items() if not k.startswith("ASRS_")}
-        full.update(ASRS_WARMUP="false", PORT=str(self.port), ASRS_WORKERS=str(workers), **env)
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "service.serve"],
-            cwd=ROOT,
-            env=full,
-            stdout=log.open("ab"),
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # its own process group: the test can signal all of it
-        )
-        wait_for(self.healthy, 90, f"the service on port {self.port}")
-
-    def healthy(self) -> bool:
-        if self.proc.poll() is not None:
-            raise AssertionError(f"service exited: {self.log.read_text()[-3000:]}")
-        try:
-            return httpx.get(self.base + "/health", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return False
-
-    def kill(self) -> None:
-        """SIGKILL the whole service: the server process and every worker it started."""
-        os.killpg(self.proc.pid, signal.SIGKILL)
-        self.proc.wait(10)
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(10)
-        return self.proc.returncode
 
 
 async def burst(bases, total: int, connections: int = 32, at=None) -> tuple[list[str], Counter]:

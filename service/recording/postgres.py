@@ -61,8 +61,10 @@ class PostgresStore(Store):
         self.pool.open(wait=False)
         try:
             self._create()
-        except StoreError:
+        except StoreError as exc:
             self.pool.close()
+            if isinstance(exc.__cause__, psycopg_pool.PoolTimeout):
+                raise StoreError(f"{self.url}: {_why_not(url)}") from exc
             raise
 
     def _q(self, sql: str) -> str:
@@ -114,6 +116,15 @@ class PostgresStore(Store):
         with self._tx(write=False) as execute:
             found = execute("SELECT rrd FROM recording_files WHERE id = ?", (row.id,))
         return bytes(found[0][0]) if found else None
+
+
+def _why_not(url: str) -> str:
+    """Why a connection cannot be made (the pool only says it timed out)."""
+    try:
+        psycopg.connect(url, connect_timeout=CONNECT_TIMEOUT).close()
+    except psycopg.Error as exc:
+        return str(exc).strip().splitlines()[0]
+    return "the database did not answer in time"
 
 
 def _redact(url: str) -> str:

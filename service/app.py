@@ -20,14 +20,14 @@ from typing import Any
 import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.errors import error_body, install_error_handlers
 from service.metrics import Metrics
 from service.recording.recorder import Recorder
-from service.routes import recorded, recordings, warehouse
+from service.routes import recorded, recordings, ui, warehouse
 from service.settings import Settings
 from service.warehouse import describe, load_warehouse
 
@@ -35,7 +35,12 @@ log = logging.getLogger("asrs_motion")
 
 VERSION = "0.1.0"
 _DOCS_ASSETS = Path(fastapi_offline.__file__).parent / "static"
-_OPEN_PATHS = frozenset({"/health"})
+_OPEN_PATHS = frozenset({"/health", "/ui/login"})
+#: the operator page's paths open without a key: the web viewer's files hold no data
+_OPEN_PREFIXES = ("/ui/viewer/",)
+#: paths where the key may come as the operator page's cookie (the page, and the recordings
+#: the viewer fetches from it)
+_COOKIE_PREFIXES = ("/ui", "/recordings")
 
 
 class RequestContext:
@@ -69,8 +74,16 @@ class RequestContext:
             await send(message)
 
         try:
-            if self.api_key is not None and scope["path"] not in _OPEN_PATHS:
+            path = scope["path"]
+            if (
+                self.api_key is not None
+                and path not in _OPEN_PATHS
+                and not path.startswith(_OPEN_PREFIXES)
+            ):
                 if not self._authorized(scope):
+                    if path == "/ui":  # a person at a browser: the login form
+                        await RedirectResponse("/ui/login", 303)(scope, receive, send_with_id)
+                        return
                     await self._reply(
                         send_with_id,
                         401,
@@ -108,6 +121,8 @@ class RequestContext:
         auth = headers.get(b"authorization", b"")
         if given is None and auth[:7].lower() == b"bearer ":
             given = auth[7:].strip()
+        if given is None and scope["path"].startswith(_COOKIE_PREFIXES):
+            given = _cookie(headers.get(b"cookie", b""), b"asrs_key")
         return given is not None and hmac.compare_digest(given, self.api_key or b"")
 
     async def _read_body(self, scope: Scope, receive: Receive) -> bytes | None:
@@ -136,6 +151,15 @@ class RequestContext:
     ) -> None:
         response = JSONResponse(error_body(type_, [], msg), status_code=status, headers=headers)
         await response({"type": "http"}, _no_receive, send)
+
+
+def _cookie(header: bytes, name: bytes) -> bytes | None:
+    """The value of cookie ``name`` in a ``Cookie`` header, or None."""
+    for part in header.split(b";"):
+        key, _, value = part.strip().partition(b"=")
+        if key == name:
+            return value
+    return None
 
 
 async def _no_receive() -> Message:
@@ -236,7 +260,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestContext, settings=settings, state=app.state)
     app.mount("/static/docs", StaticFiles(directory=_DOCS_ASSETS), name="docs-assets")
 
-    for module in (recorded, warehouse, recordings):
+    for module in (recorded, warehouse, recordings, ui):
         app.include_router(module.router)
 
     @app.get("/docs", include_in_schema=False)

@@ -202,6 +202,19 @@ class Store:
         nxt = (rows[-1].created_ns, rows[-1].id) if len(found) > limit else None
         return rows, int(count), nxt
 
+    def responses(self, ids: Sequence[str], max_bytes: int) -> dict[str, bytes]:
+        """The response bodies of these rows, those not over ``max_bytes`` (for summaries)."""
+        if not ids:
+            return {}
+        marks = ", ".join("?" for _ in ids)
+        with self._tx(write=False) as execute:
+            found = execute(
+                f"SELECT id, response FROM recordings WHERE id IN ({marks})"
+                " AND length(response) <= ?",
+                [*ids, max_bytes],
+            )
+        return {rid: _bytes(body) for rid, body in found}
+
     def stats(self) -> dict[str, int]:
         """Rows per state, and the bytes of the kept recordings (what retention bounds)."""
         with self._tx(write=False) as execute:

@@ -142,6 +142,9 @@ def list_recordings(
         503: {"description": "the store cannot be read"},
     },
 )
+# the same with the extension the web viewer needs to recognise a file (registered first:
+# the route above would take "<id>.rrd" as an id, and refuse it)
+@router.get("/recordings/{recording_id}.rrd", include_in_schema=False)
 async def get_recording(
     recorder: RecorderDep,
     recording_id: Annotated[

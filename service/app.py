@@ -105,6 +105,7 @@ class RequestContext:
                     )
                     return
                 receive = _replay(body, receive)
+                scope["state"]["body"] = body  # the record keeps the request as it came
             await self.app(scope, receive, send_with_id)
         finally:
             metrics = getattr(self.state, "metrics", None)

@@ -44,8 +44,12 @@ def encode_result(result: BaseModel | Mapping[str, Any]) -> bytes:
     )
 
 
-def _encode(body: BaseModel, result: BaseModel | Mapping[str, Any]) -> tuple[bytes, bytes]:
-    return body.__pydantic_serializer__.to_json(body), encode_result(result)
+def _encode(
+    raw: bytes | None, body: BaseModel, result: BaseModel | Mapping[str, Any]
+) -> tuple[bytes, bytes]:
+    """The request as it came (it validated: it is the model's JSON), and the result's."""
+    request = raw if raw is not None else body.__pydantic_serializer__.to_json(body)
+    return request, encode_result(result)
 
 
 async def record_and_respond(
@@ -59,18 +63,20 @@ async def record_and_respond(
 ) -> Response:
     """Commit the request's row and answer with the same bytes.
 
-    The request (as validated) and the result are encoded once (in the thread pool when
-    ``offload``: large bodies); those bytes become the row (``Recorder.record``) and, with the
-    recording fields put in front, the response. When the row is committed, the response
+    The row keeps the request body as the client sent it (it validated against the model), and
+    the result encoded once (in the thread pool when ``offload``: large bodies); those bytes
+    become the row (``Recorder.record``) and, with the recording fields put in front, the
+    response. When the row is committed, the response
     carries ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
     ``recording_id`` is null and ``recording`` says why (SPEC §9). The route's
     ``response_model`` still documents the body in OpenAPI; the fuzzer checks the two agree.
     """
     rid = request_id(request)
+    raw = request.scope["state"].get("body")
     if offload:
-        request_json, payload = await run_in_threadpool(_encode, body, result)
+        request_json, payload = await run_in_threadpool(_encode, raw, body, result)
     else:
-        request_json, payload = _encode(body, result)
+        request_json, payload = _encode(raw, body, result)
     state = await recorder.record(endpoint, rid, request_json, payload)
     kept = state == "kept"
     head = b'{"recording_id":%s,"recording":"%s"' % (

@@ -16,8 +16,8 @@ Run on its own, wherever the database is reachable::
 
 It stops after its current batch on SIGTERM or SIGINT. The service starts its own workers as
 children (``ASRS_RENDER_WORKERS``, see :mod:`service.recording.pool`): ``--child`` reads the
-settings from its stdin's first line, runs at a lower priority than the request threads, and
-exits when its stdin closes (the service stopped, or died).
+settings from its stdin's first line, runs only on CPU time the requests leave idle, and exits
+when its stdin closes (the service stopped, or died).
 """
 
 from __future__ import annotations
@@ -49,8 +49,8 @@ IDLE_POLL = 0.05
 HEARTBEAT = 2.0
 #: [s] back-off while the store cannot be reached (doubling up to the last).
 RETRY_DELAYS = (0.2, 0.5, 1.0, 2.0, 5.0)
-#: niceness of the service's own workers: the request threads come first
-CHILD_NICENESS = 10
+#: niceness of the service's own workers where the idle scheduling class is not available
+CHILD_NICENESS = 19
 
 
 class Worker:
@@ -239,6 +239,15 @@ def _open_worker(settings: Settings, stop: threading.Event, metrics: Any) -> Wor
     return None
 
 
+def _lowest_priority() -> None:
+    """Run only on CPU the requests leave idle (Linux ``SCHED_IDLE``; elsewhere nice 19): under
+    a burst the rows wait in the store, and they are drawn as soon as the load lets up."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.nice(CHILD_NICENESS)
+
+
 def _watch_stdin(stop: threading.Event) -> None:
     """Set ``stop`` when stdin closes: the parent asked us to stop, or died."""
     try:
@@ -261,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         settings = Settings.model_validate_json(sys.stdin.buffer.readline())
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)  # the service stops us by closing stdin
-        os.nice(CHILD_NICENESS)
+        _lowest_priority()
         threading.Thread(target=_watch_stdin, args=(stop,), daemon=True).start()
     else:
         settings = Settings()

@@ -42,15 +42,6 @@ _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(5)
 _BISECTIONS = 64
 
 
-def speed_within(axis: AxisTravel, t: np.ndarray) -> np.ndarray:
-    """[m/s] ``d/dt`` of ``axis.distance_within(t)``: ``a t / 2`` on the triangle, else ``v``."""
-    t = np.maximum(np.asarray(t, dtype=float), 0.0)
-    v, a = axis.max_velocity, axis.max_acceleration
-    if axis.constant_velocity:
-        return np.full_like(t, v)
-    return np.where(t <= 2.0 * v / a, 0.5 * a * t, v)
-
-
 def one_way_cdf(w: np.ndarray, a: np.ndarray) -> np.ndarray:
     """``P(X <= w)`` for ``X ~ U(0, a)``; 1 for an empty side (``a = 0``)."""
     with np.errstate(divide="ignore", invalid="ignore"):

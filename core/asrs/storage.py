@@ -224,14 +224,13 @@ class Demand:
         lo, hi = self._cum[:-1], self._cum[1:]
         return np.clip(u[..., None] - lo, 0.0, hi - lo) @ self._density
 
-    def density(self, r: np.ndarray) -> np.ndarray:
-        """``g(r) = G'(F_R(r))``: request density at one-way time ``r`` [s], relative to random."""
+    def abc_slope(self, u: np.ndarray) -> np.ndarray:
+        """``G'(u)``: request density at the space share ``u``, relative to random storage."""
         if self.turnover:
             s = self.policy.skew
             with np.errstate(divide="ignore"):
-                return s * self.face.space_cdf(r) ** (s - 1.0)
-        k = np.searchsorted(self._cum[1:-1], self.face.space_cdf(r), side="left")
-        return self._density[k]
+                return s * np.asarray(u, dtype=float) ** (s - 1.0)
+        return self._density[np.searchsorted(self._cum[1:-1], u, side="left")]
 
     def cdf(self, r: np.ndarray) -> np.ndarray:
         """``F_req(r) = G(F_R(r))``: share of requests within one-way time ``r`` [s]."""

@@ -45,8 +45,8 @@ What is left are kinks where two of the inner cuts meet, at points of ``r`` that
 ``t``: over 40 random racks, both travel models, random and 3-class storage,
 ``|ΔF| <= 1.2e-5`` (median 8e-7) against the same quadrature with 8x the outer nodes, i.e. the
 error of a Monte Carlo of ~10^9 samples. Under turnover storage the density ``g ∝ F_R^(s-1)``
-is singular at ``r = 0``; panels starting at 0 map ``r = b u^(1/(m s))`` (``F_R ∝ r^m`` there),
-which makes the weight constant in ``u``.
+is singular at ``r = 0`` when ``m s < 1`` (``F_R ∝ r^m`` there, ``m`` = 2 to 4); both integrals
+are then taken in ``u = (r / t_max)^(m s)``, where the weight is smooth.
 
 Quantiles: ``W >= 2 max(R_A, R_B)`` and, by the triangle inequality, ``W <= 2 (R_A + R_B)``,
 so ``2 q(√p) <= W_p <= 4 q(√p)`` with ``q`` the one-way quantile. A coarse ``F_W`` on a grid
@@ -96,8 +96,10 @@ class DualCycle:
         self.z = AxisProfile(face.vertical, face.height)
         self.fixed = np.array(sorted({*face.breakpoints, *demand.boundaries}))
         # exponent of the turnover substitution r = b ξ^k on panels starting at 0
+        # (the arm density is ∝ r^(m s - 1) near 0; singular only when m s < 1)
         m = sum(1 if a.constant_velocity else 2 for a in (face.horizontal, face.vertical))
-        self.k = 1.0 / (m * demand.policy.skew) if demand.turnover else 1.0
+        self.k = max(1.0, 1.0 / (m * demand.policy.skew)) if demand.turnover else 1.0
+        self.scale = face.t_max
         # between the cuts the inner integrand is a polynomial of degree <= 5 (3 nodes are
         # exact), except under turnover storage, whose density is F_R^(s-1)
         self.inner_nodes = INNER_NODES_TURNOVER if demand.turnover else INNER_NODES
@@ -110,17 +112,24 @@ class DualCycle:
         reach = q.reach(r)
         space = np.minimum(p.dist(r) / p.size, 1.0) * reach / q.size  # F_R(r)
         arm = p.speed(r) / p.size * reach / q.size
-        return np.where(r < p.full, self.demand.abc_slope(space) * arm, 0.0), reach
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = self.demand.abc_slope(space) * arm
+        # r = 0 occurs only on empty padding parts (weight 0), where turnover's slope is inf
+        return np.where((r < p.full) & (space > 0.0), w, 0.0), reach
 
     def _nodes(self, lo, hi, cuts, n, split=1, roots=None):
         """Gauss nodes and weights on ``[lo, hi]`` cut at ``cuts`` (..., k; NaN: none), each
         part split in ``split``; shapes (..., parts·split·n).
 
-        A part ``[a, b]`` is mapped from ``u`` in [0, 1] as ``r = a + (b - a) u``, except where
-        the integrand is singular at ``a``: ``r = a + (b - a) u²`` if ``a`` is one of ``roots``
-        (..., j) (a square root), and ``r = b u^k`` if ``a = 0`` under turnover storage
-        (density ``∝ r^(1/k - 1)``).
+        A part ``[a, b]`` is mapped from ``u`` in [0, 1] as ``r = a + (b - a) u``, or as
+        ``a + (b - a) u²`` if ``a`` is one of ``roots`` (..., j): the integrand has a square-root
+        singularity there. Under turnover storage everything is done in ``(r / t_max)^(1/k)``,
+        where the density ``∝ r^(1/k - 1)`` becomes smooth.
         """
+        k = self.k
+        if k != 1.0:
+            lo, hi, cuts = (self._to_u(v) for v in (lo, hi, cuts))
+            roots = None if roots is None else self._to_u(roots)
         if roots is not None:
             cuts = np.concatenate([cuts, roots], -1)
         cuts = np.where(np.isnan(cuts), lo[..., None], cuts)
@@ -140,11 +149,12 @@ class DualCycle:
         if roots is not None:
             at = np.any(a == roots[..., None, :], axis=-1, keepdims=True)
             r, wr = np.where(at, a + (b - a) * u * u, r), np.where(at, 2.0 * (b - a) * u * wu, wr)
-        if self.k != 1.0:
-            at0 = a == 0.0
-            r = np.where(at0, b * u**self.k, r)
-            wr = np.where(at0, b * self.k * u ** (self.k - 1.0) * wu, wr)
+        if k != 1.0:
+            r, wr = self.scale * r**k, wr * self.scale * k * r ** (k - 1.0)
         return r.reshape(*r.shape[:-2], -1), wr.reshape(*r.shape[:-2], -1)
+
+    def _to_u(self, r):
+        return (np.maximum(r, 0.0) / self.scale) ** (1.0 / self.k)
 
     def _outer(self, t, top, cuts, axes, rule):
         """Outer nodes on ``[0, top]`` cut at the fixed points, ``cuts`` (list of (n_t, 1)) and,

@@ -20,6 +20,15 @@ from schemas.common import (
 from schemas.warehouse import Location, RackFace
 
 MAX_JOBS = 10_000
+#: Most percentiles and storage classes in one request.
+MAX_PERCENTILES, MAX_CLASSES = 99, 64
+#: Largest arrival rate accepted [requests per hour].
+MAX_ARRIVAL_RATE = 1.0e6
+
+#: A percentile level in (0, 100).
+Percent = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, lt=100)]
+#: A share in [0, 1].
+Share = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=1)]
 
 #: [m] a point (x, z) on the rack face: x along the aisle from the I/O point, z up.
 RackPoint = Annotated[
@@ -59,6 +68,13 @@ class DualJobIn(RequestModel):
 
 
 JobIn = Annotated[SingleJobIn | DualJobIn, Field(discriminator="kind")]
+
+
+class StorageClassIn(RequestModel):
+    name: str = Field(min_length=1, max_length=64, description="e.g. 'A'")
+    space_share: Share = Field(description="[-] share of the locations, > 0; all sum to 1")
+    request_share: Share = Field(description="[-] share of the requests; all sum to 1")
+
 
 _EXAMPLE = {
     "rack": {"length": 100.0, "height": 30.0},
@@ -114,6 +130,50 @@ class CycleTimeRequest(RequestModel):
         max_length=MAX_JOBS,
         description=f"Concrete cycles to time, in order (at most {MAX_JOBS}).",
     )
+    percentiles: list[Percent] = Field(
+        default_factory=list,
+        max_length=MAX_PERCENTILES,
+        description="[%] levels of the single- and dual-command cycle-time percentiles, "
+        "e.g. [50, 90, 95, 99]; answered in this order.",
+    )
+    storage: Literal["random", "class", "turnover"] = Field(
+        default="random",
+        description="Storage policy: random; class-based (give classes: zones in travel time "
+        "from the I/O point, the highest request density nearest); turnover-based (give "
+        "turnover_skew: the ABC curve G(x) = x^s).",
+    )
+    classes: list[StorageClassIn] | None = Field(
+        default=None,
+        max_length=MAX_CLASSES,
+        description="With storage 'class': each class's share of the space and of the requests.",
+    )
+    turnover_skew: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] | None = (
+        Field(
+            default=None,
+            description="With storage 'turnover': s in G(x) = x^s (20 % of the space taking "
+            "80 % of the requests is s = 0.139; s = 1 is random).",
+        )
+    )
+    dwell_point: Literal["io", "midpoint", "last"] = Field(
+        default="io",
+        description="Where the idle crane waits: the I/O point, the middle of the face, or "
+        "where its last job ended.",
+    )
+    arrival_rate: (
+        Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=MAX_ARRIVAL_RATE)] | None
+    ) = Field(
+        default=None,
+        description="[1/h] requests per hour: gives the queue (waiting and response times).",
+    )
+    storage_share: Share = Field(
+        default=0.5,
+        description="[-] share of the requests that are storages (the rest retrievals).",
+    )
+    interleave: Flag = Field(
+        default=False,
+        description="In the queue, serve a waiting storage and a waiting retrieval together "
+        "in one dual command (otherwise every request is a single command).",
+    )
 
     @model_validator(mode="after")
     def _rack_or_warehouse(self) -> CycleTimeRequest:
@@ -160,6 +220,72 @@ class JobOut(ResponseModel):
     )
 
 
+class Percentiles(ResponseModel):
+    single: list[float] = Field(description="[s] single-command cycle, handling included")
+    dual: list[float] = Field(description="[s] dual-command cycle, handling included")
+
+
+class Zone(ResponseModel):
+    inner_time: float = Field(description="[s] one-way travel time where the zone begins")
+    outer_time: float = Field(description="[s] one-way travel time where it ends")
+    inner_corner: tuple[float, float] = Field(
+        description="[m] (x, z) far corner of the rectangle inside the zone (the nearer zones)"
+    )
+    outer_corner: tuple[float, float] = Field(
+        description="[m] (x, z) far corner of the rectangle the zone closes"
+    )
+    outline: list[tuple[float, float]] = Field(
+        description="[m] the zone as a polygon (x, z) on the rack face, counter-clockwise"
+    )
+
+
+class ClassOut(ResponseModel):
+    name: str
+    space_share: float
+    request_share: float
+    single_command: float = Field(description="[s] expected single cycle to a location of it")
+    dual_command: float = Field(description="[s] expected dual cycle storing and retrieving in it")
+    throughput_per_hour: Throughput
+    zone: Zone
+
+
+class Dwell(ResponseModel):
+    dwell_point: Literal["io", "midpoint", "last"]
+    location: tuple[float, float] | None = Field(
+        description="[m] where the idle crane waits; null for 'last' (where the last job ended)"
+    )
+    retrieval_response: float = Field(
+        description="[s] expected response time of a retrieval arriving at an idle crane"
+    )
+
+
+class QueuePoint(ResponseModel):
+    rate: float = Field(description="[1/h] arrival rate")
+    mean_response: float = Field(description="[s] mean response time at that rate")
+
+
+class Queue(ResponseModel):
+    arrival_rate: float = Field(description="[1/h] the rate asked")
+    storage_share: float
+    interleave: bool
+    utilisation: float = Field(
+        description="[-] busy share of the crane; when saturated, the offered load (>= 1)"
+    )
+    mean_wait: float | None = Field(description="[s] mean wait before the cycle; null saturated")
+    mean_response: float | None = Field(
+        description="[s] mean wait plus the request's whole cycle; null when saturated"
+    )
+    max_rate: float = Field(description="[1/h] the largest sustainable arrival rate")
+    saturated: bool = Field(description="arrival_rate >= max_rate: the queue grows without end")
+    doubling_rate: float | None = Field(
+        description="[1/h] the rate at which the mean response is twice its no-load value "
+        "(single commands; null with interleave)"
+    )
+    response_curve: list[QueuePoint] = Field(
+        description="mean response against rate, at 0.95·i/20 of max_rate, i = 1..20"
+    )
+
+
 class CycleTimeResponse(RecordedResponse):
     """All times in seconds. ``t_horizontal``..``Q`` are the constant-velocity eqs 8 and 12."""
 
@@ -173,12 +299,22 @@ class CycleTimeResponse(RecordedResponse):
     t_vertical: float = Field(description="[s] t_Z = H / v_z (eq 8)")
     T: float = Field(description="[s] max(t_X, t_Z) (eq 12)")
     Q: float = Field(description="[-] shape factor min(t_X/t_Z, t_Z/t_X) (eq 12)")
-    expected_one_way: float = Field(description="[s] E, I/O → random location")
+    expected_one_way: float = Field(description="[s] E, I/O → location (storage policy)")
     single_command: float = Field(description="[s] 2E + 2 T_LU")
     dual_command: float = Field(description="[s] 2E + E(TB) + 4 T_LU")
-    travel_between: float = Field(description="[s] E(TB) between two random locations")
+    travel_between: float = Field(description="[s] E(TB) between two locations")
     throughput_per_hour: Throughput
     fem_9851: Fem9851
     model: Literal["constant-velocity", "acceleration-aware"]
     jobs: list[JobOut]
     jobs_total_time: float = Field(description="[s] sum of the jobs' cycle times")
+    storage: Literal["random", "class", "turnover"] = Field(
+        description="the storage policy of expected_one_way, travel_between, single_command, "
+        "dual_command and throughput_per_hour"
+    )
+    percentiles: Percentiles | None = Field(
+        description="in the order of the request's percentiles; null when none were asked"
+    )
+    classes: list[ClassOut] = Field(description="per class, in request order (storage 'class')")
+    dwell: Dwell
+    queue: Queue | None = Field(description="with arrival_rate; null otherwise")

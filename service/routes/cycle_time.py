@@ -7,17 +7,36 @@ import math
 from fastapi import APIRouter, Request, Response
 from starlette.concurrency import run_in_threadpool
 
-from core.asrs import AxisTravel, DualJob, SingleJob, cycle_times
+from core.asrs import (
+    AxisTravel,
+    ClassBasedStorage,
+    CycleAnalytics,
+    DualJob,
+    Face,
+    RandomStorage,
+    SingleJob,
+    StorageClass,
+    StoragePolicy,
+    TurnoverStorage,
+    cycle_analytics,
+    cycle_times,
+)
 from core.asrs.warehouse import Warehouse
 from core.errors import InvalidInput
 from schemas.cycle_time import (
     AxisSpeedsOut,
+    ClassOut,
     CycleTimeRequest,
     CycleTimeResponse,
+    Dwell,
     Fem9851,
     JobOut,
+    Percentiles,
+    Queue,
+    QueuePoint,
     SingleJobIn,
     Throughput,
+    Zone,
 )
 from schemas.warehouse import Location, RackFace
 from service.deps import RecorderDep, record_and_respond
@@ -58,11 +77,121 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
     return jobs
 
 
+def _storage_policy(body: CycleTimeRequest) -> StoragePolicy:
+    """The request's storage policy; its fields must match ``storage``."""
+    if body.classes is not None and body.storage != "class":
+        raise InvalidInput(
+            f"classes are given but storage is {body.storage!r}: set storage: 'class' "
+            "or leave classes out",
+            loc=("classes",),
+        )
+    if body.turnover_skew is not None and body.storage != "turnover":
+        raise InvalidInput(
+            f"turnover_skew = {body.turnover_skew} is given but storage is {body.storage!r}: "
+            "set storage: 'turnover' or leave turnover_skew out",
+            loc=("turnover_skew",),
+        )
+    if body.storage == "class":
+        if not body.classes:
+            raise InvalidInput("storage 'class' needs classes (at least one)", loc=("classes",))
+        return ClassBasedStorage(
+            tuple(StorageClass(c.name, c.space_share, c.request_share) for c in body.classes)
+        )
+    if body.storage == "turnover":
+        if body.turnover_skew is None:
+            raise InvalidInput(
+                "storage 'turnover' needs turnover_skew (s in G(x) = x^s, e.g. 0.139 for "
+                "20 % of the space taking 80 % of the requests)",
+                loc=("turnover_skew",),
+            )
+        return TurnoverStorage(body.turnover_skew)
+    return RandomStorage()
+
+
+def _analytics(body: CycleTimeRequest, face: Face, tlu: float) -> CycleAnalytics:
+    """Storage policy, percentiles, dwell point and queue of the request (SPEC §16)."""
+    if body.interleave and body.arrival_rate is None:
+        raise InvalidInput(
+            "interleave: true is a queue option and needs arrival_rate", loc=("interleave",)
+        )
+    return cycle_analytics(
+        face,
+        load_unload_time=tlu,
+        storage=_storage_policy(body),
+        percentiles=body.percentiles,
+        dwell_point=body.dwell_point,
+        arrival_rate=body.arrival_rate,
+        storage_share=body.storage_share,
+        interleave=body.interleave,
+    )
+
+
+def _none_if_nan(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
+def _analytics_fields(a: CycleAnalytics, percentiles: bool) -> dict:
+    """The response fields of SPEC §16 from ``a``."""
+    q = a.queue
+    return {
+        "storage": a.storage,
+        "percentiles": Percentiles(single=list(a.single_percentiles), dual=list(a.dual_percentiles))
+        if percentiles
+        else None,
+        "classes": [
+            ClassOut(
+                name=c.name,
+                space_share=c.zone.space_share,
+                request_share=c.zone.request_share,
+                single_command=c.single_command,
+                dual_command=c.dual_command,
+                throughput_per_hour=Throughput(single=c.throughput_single, dual=c.throughput_dual),
+                zone=Zone(
+                    inner_time=c.zone.inner_time,
+                    outer_time=c.zone.outer_time,
+                    inner_corner=c.zone.inner_corner,
+                    outer_corner=c.zone.outer_corner,
+                    outline=list(c.zone.outline),
+                ),
+            )
+            for c in a.classes
+        ],
+        "dwell": Dwell(
+            dwell_point=a.dwell.dwell_point,
+            location=a.dwell.location,
+            retrieval_response=a.dwell.retrieval_response,
+        ),
+        "queue": None
+        if q is None
+        else Queue(
+            arrival_rate=q.arrival_rate,
+            storage_share=q.storage_share,
+            interleave=q.interleave,
+            utilisation=q.utilisation,
+            mean_wait=_none_if_nan(q.mean_wait),
+            mean_response=_none_if_nan(q.mean_response),
+            max_rate=q.max_rate,
+            saturated=q.saturated,
+            doubling_rate=_none_if_nan(q.doubling_rate),
+            response_curve=[
+                QueuePoint(rate=p.rate, mean_response=p.mean_response) for p in q.response_curve
+            ],
+        ),
+    }
+
+
+def _inline(body: CycleTimeRequest) -> bool:
+    """Cheap enough for the event loop: few jobs, no percentile, no turnover mixture, no
+    interleaving chain (those take tens of milliseconds and more)."""
+    heavy = body.percentiles or body.storage == "turnover" or body.interleave
+    return len(body.jobs) <= INLINE_JOBS and not heavy
+
+
 @router.post("/cycle-time", response_model=CycleTimeResponse)
 async def cycle_time(body: CycleTimeRequest, request: Request, recorder: RecorderDep) -> Response:
     """Expected single/dual command cycles (Bozer-White), FEM 9.851 cycles, and job times."""
     # well under a millisecond without many jobs: less than the hop to the thread pool
-    if len(body.jobs) <= INLINE_JOBS:
+    if _inline(body):
         return _cycle_time(body, request, recorder)
     return await run_in_threadpool(_cycle_time, body, request, recorder)
 
@@ -87,6 +216,8 @@ def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) ->
         load_unload_time=tlu,
         jobs=_jobs(body, w),
     )
+    analytics = _analytics(body, Face(length, height, horizontal, vertical), tlu)
+    result = analytics.applied_to(result)
     out = CycleTimeResponse(
         rack=RackFace(length=length, height=height),
         load_unload_time=tlu,
@@ -127,5 +258,6 @@ def _cycle_time(body: CycleTimeRequest, request: Request, recorder: Recorder) ->
             for i, j in enumerate(result.jobs)
         ],
         jobs_total_time=result.jobs_total_time,
+        **_analytics_fields(analytics, bool(body.percentiles)),
     )
     return record_and_respond(request, recorder, "cycle-time", body, out)

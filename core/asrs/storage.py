@@ -105,7 +105,7 @@ class ClassBasedStorage:
             total = math.fsum(getattr(c, field) for c in self.classes)
             if abs(total - 1.0) > SHARE_TOLERANCE:
                 raise InvalidInput(
-                    f"classes: the {field}s sum to {total!r}; they must sum to 1 "
+                    f"classes: the {field}s sum to {total:.12g}; they must sum to 1 "
                     f"(within {SHARE_TOLERANCE:g})",
                     loc=("classes",),
                 )

@@ -19,11 +19,11 @@ U(0,b)                with ``a' = min(a, b)``, ``b' = max(a, b)``,
 point c → X ~ U(0,m)  ``|[c - w, c + w] ∩ [0, m]| / m``           :func:`point_axis_cdf`
 ====================  ==========================================  ==============================
 
-Expectations are ``E[max(U, V)] = ∫ (1 - F_x F_z) dt`` and ``E[max(U, V)²] = ∫ 2t (1 - F_x F_z)
-dt``. ``d(t)`` is linear (constant velocity; trapezoid) or quadratic (triangle) in ``t``, and each
-factor is piecewise quadratic in ``w``, so between the breakpoints (where ``w`` meets ``a``,
-``b``, ``|a - b|``, ``c``, ``m - c``, or the profile changes) the integrand is a polynomial of
-degree <= 9: 5-point Gauss-Legendre per piece integrates it exactly, to rounding.
+Expectations are ``E[max(U, V)] = ∫ (1 - F_x F_z) dt``. ``d(t)`` is linear (constant velocity;
+trapezoid) or quadratic (triangle) in ``t``, and each factor is piecewise quadratic in ``w``, so
+between the breakpoints (where ``w`` meets ``a``, ``b``, ``|a - b|``, ``c``, ``m - c``, or the
+profile changes) the integrand is a polynomial of degree <= 8: 5-point Gauss-Legendre per piece
+integrates it exactly, to rounding.
 
 Units and frames: see ``core.conventions``.
 """
@@ -129,8 +129,8 @@ class Face:
 
     # ------------------------------------------------------------------ exact expectations
 
-    def _integrate(self, cdf, breaks: list[np.ndarray], power: int) -> np.ndarray:
-        """``∫₀^t_max t^power (1 - cdf(t)) dt`` per row, 5-point Gauss-Legendre per piece.
+    def _integrate(self, cdf, breaks: list[np.ndarray]) -> np.ndarray:
+        """``∫₀^t_max (1 - cdf(t)) dt`` per row, 5-point Gauss-Legendre per piece.
 
         ``breaks`` are arrays (one per kind of breakpoint) broadcast to the rows' shape; the
         pieces are cut at every one of them that falls inside ``(0, t_max)``.
@@ -144,25 +144,11 @@ class Face:
         lo, hi = knots[..., :-1], knots[..., 1:]
         half = 0.5 * (hi - lo)
         t = (0.5 * (hi + lo))[..., None] + half[..., None] * _GL_NODES
-        f = (1.0 - cdf(t)) * (power * t ** (power - 1))
-        return np.sum(half * (f @ _GL_WEIGHTS), axis=-1)
+        return np.sum(half * ((1.0 - cdf(t)) @ _GL_WEIGHTS), axis=-1)
 
     def _times(self, axis: AxisTravel, d: np.ndarray) -> np.ndarray:
         """[s] the axis's time over distance ``d``, capped so that breakpoints stay finite."""
         return np.minimum(axis.time(d), self.t_max)
-
-    def one_way_moment(self, a: np.ndarray, b: np.ndarray, power: int = 1) -> np.ndarray:
-        """``E[R^power]``, ``R`` the I/O → X leg for X uniform on ``[0, a] x [0, b]`` [m]."""
-        a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-        a_, b_ = a[..., None, None], b[..., None, None]
-
-        def cdf(t):
-            return one_way_cdf(self.horizontal.distance_within(t), a_) * one_way_cdf(
-                self.vertical.distance_within(t), b_
-            )
-
-        breaks = [self._times(self.horizontal, a), self._times(self.vertical, b)]
-        return self._integrate(cdf, breaks, power)
 
     def between_mean(self, ax, az, bx, bz) -> np.ndarray:
         """[s] ``E[TB]`` between independent X ~ U([0,ax]x[0,az]) and Y ~ U([0,bx]x[0,bz])."""
@@ -183,7 +169,7 @@ class Face:
             self._times(v, np.maximum(az, bz)),
             self._times(v, np.abs(az - bz)),
         ]
-        return self._integrate(cdf, breaks, 1)
+        return self._integrate(cdf, breaks)
 
     def from_point_mean(self, px: float, pz: float, bx, bz) -> np.ndarray:
         """[s] expected leg from the point ``(px, pz)`` to Y ~ U([0,bx]x[0,bz]) [m]."""
@@ -202,4 +188,4 @@ class Face:
             self._times(v, np.full_like(bz, pz)),
             self._times(v, np.abs(bz - pz)),
         ]
-        return self._integrate(cdf, breaks, 1)
+        return self._integrate(cdf, breaks)

@@ -142,7 +142,8 @@ def _arrivals(dist: CycleDistribution, lam: float, ps: float, n_max: int) -> np.
 
 
 def _chain(lam, ps, sc: CycleDistribution, dc: CycleDistribution, k: int):
-    """Stationary law at cycle ends of the truncated chain; (mean wait, served in DC, edge)."""
+    """The truncated chain at rate ``lam`` [1/s]: (mean wait [s], share of the requests served
+    in dual cycles, mass on the truncation's edge, busy share of the crane)."""
     longest = lam * (dc.lower + dc.nodes[-1])
     n_max = int(longest + 12.0 * math.sqrt(longest) + 12.0)
     a_sc, a_dc = _arrivals(sc, lam, ps, n_max), _arrivals(dc, lam, ps, n_max)

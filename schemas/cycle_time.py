@@ -308,13 +308,21 @@ class CycleTimeResponse(RecordedResponse):
     model: Literal["constant-velocity", "acceleration-aware"]
     jobs: list[JobOut]
     jobs_total_time: float = Field(description="[s] sum of the jobs' cycle times")
+    # Defaults: responses recorded before these fields existed still parse (service.endpoints
+    # reads stored responses back with this model); the route always sets them.
     storage: Literal["random", "class", "turnover"] = Field(
+        default="random",
         description="the storage policy of expected_one_way, travel_between, single_command, "
-        "dual_command and throughput_per_hour"
+        "dual_command and throughput_per_hour",
     )
     percentiles: Percentiles | None = Field(
-        description="in the order of the request's percentiles; null when none were asked"
+        default=None,
+        description="in the order of the request's percentiles; null when none were asked",
     )
-    classes: list[ClassOut] = Field(description="per class, in request order (storage 'class')")
-    dwell: Dwell
-    queue: Queue | None = Field(description="with arrival_rate; null otherwise")
+    classes: list[ClassOut] = Field(
+        default_factory=list, description="per class, in request order (storage 'class')"
+    )
+    dwell: Dwell | None = Field(
+        default=None, description="always set (null only in responses recorded before it)"
+    )
+    queue: Queue | None = Field(default=None, description="with arrival_rate; null otherwise")

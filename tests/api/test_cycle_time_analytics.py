@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from schemas.cycle_time import CycleTimeResponse
+from service.endpoints import ENDPOINTS
 
 BASE = {
     "rack": {"length": 100.0, "height": 30.0},
@@ -177,3 +180,17 @@ def test_non_finite_numbers_are_422_not_500(client, field):
     r = client.post("/cycle-time", content=text, headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text
     assert r.json()["detail"][0]["loc"][:2] == ["body", field]
+
+
+def test_responses_recorded_before_these_fields_still_parse(client):
+    """The recording store reads responses back with the wire model (service.endpoints)."""
+    new = post(client, BASE).json()
+    old = {
+        k: v
+        for k, v in new.items()
+        if k
+        not in {"storage", "percentiles", "classes", "dwell", "queue", "recording_id", "recording"}
+    }
+    parsed = ENDPOINTS["cycle-time"].parse_response(json.dumps(old).encode())
+    assert parsed.storage == "random" and parsed.classes == [] and parsed.dwell is None
+    assert parsed.single_command == new["single_command"]

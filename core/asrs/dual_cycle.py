@@ -50,7 +50,7 @@ are then taken in ``u = (r / t_max)^(m s)``, where the weight is smooth.
 
 Quantiles: ``W >= 2 max(R_A, R_B)`` and, by the triangle inequality, ``W <= 2 (R_A + R_B)``,
 so ``2 q(√p) <= W_p <= 4 q(√p)`` with ``q`` the one-way quantile. A coarse ``F_W`` on a grid
-inside those bounds brackets ``W_p`` and gives a first guess; secant steps finish
+inside those bounds gives a first guess; secant steps kept inside the bounds finish
 (``quantile``), to ``|F_W(W_p) - p| < 1e-8`` on the test racks.
 
 Units: see ``core.conventions``.
@@ -66,11 +66,11 @@ from core.asrs.distributions import between_axis_cdf, point_axis_cdf
 from core.asrs.storage import Demand
 
 #: Outer rule (r): Gauss-Legendre nodes per part, parts per panel between cuts; the coarse
-#: one brackets the quantiles. Inner rule (r'): nodes per panel (exact for the polynomial
+#: one guesses the quantiles. Inner rule (r'): nodes per panel (exact for the polynomial
 #: pieces; more under turnover storage).
 OUTER_RULE, COARSE_RULE = (8, 2), (4, 1)
 INNER_NODES, INNER_NODES_TURNOVER = 3, 8
-#: The grid of F_W that brackets a quantile and gives its first guess: these multiples of
+#: The grid of the coarse F_W that gives a quantile's first guess: these multiples of
 #: the one-way quantile ``q(√p)`` span the exact bounds ``[2, 4] q(√p)``, denser at the low end
 #: where ``W_p`` lies (1.1-1.5 times the lower bound on the racks of the tests).
 BRACKET_FACTORS = np.array([2.0, 2.2, 2.45, 2.75, 3.2, 4.0])
@@ -266,9 +266,9 @@ class DualCycle:
     def quantile(self, p) -> np.ndarray:
         """[s] travel times ``W_p`` with ``F_W(W_p) = p`` for probabilities ``p`` in (0, 1).
 
-        ``F_W`` on a grid within the exact bounds (one evaluation) brackets each ``p``; its
-        monotone cubic inverse ``t(F)`` gives a first guess and, with its slope, a second
-        (Newton's step); secant steps kept inside the brackets follow until ``|F_W - p| <=
+        A coarse ``F_W`` on a grid within the exact bounds (one evaluation); its monotone
+        cubic inverse ``t(F)`` gives a first guess and, with its slope, a second
+        (Newton's step); secant steps kept inside the bounds follow until ``|F_W - p| <=
         1e-5``, then one more, not evaluated (usually two evaluations in all).
         """
         p = np.asarray(p, dtype=float)
@@ -276,13 +276,14 @@ class DualCycle:
         one_way = self.demand.quantile(np.sqrt(flat))
         grid = np.unique(np.outer(one_way, BRACKET_FACTORS))
         below = np.maximum.accumulate(self.cdf(grid, rule=COARSE_RULE))
-        # a bracket one cell wider on each side absorbs the coarse rule's error
-        i = np.searchsorted(below, flat)
-        lo = np.where(i >= 2, grid[np.maximum(i - 2, 0)], 2.0 * one_way)
-        hi = np.where(i < len(grid) - 1, grid[np.minimum(i + 1, len(grid) - 1)], 4.0 * one_way)
-        lo, hi = np.maximum(lo, 2.0 * one_way), np.minimum(hi, 4.0 * one_way)
+        # the coarse grid only guesses; the exact bounds keep the steps safe
+        lo, hi = 2.0 * one_way, 4.0 * one_way
         rises = np.concatenate([[True], np.diff(below) > 0])
-        if rises.sum() < 2:  # F_W jumps over the whole grid: nothing to interpolate
+        if rises.sum() < 2:  # nothing to interpolate (not seen on any rack): bisection
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                short = self.cdf(mid) < flat
+                lo, hi = np.where(short, mid, lo), np.where(short, hi, mid)
             return (0.5 * (lo + hi)).reshape(p.shape)
         inverse = PchipInterpolator(below[rises], grid[rises], extrapolate=True)
         x = np.clip(inverse(flat), lo, hi)

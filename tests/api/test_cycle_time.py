@@ -275,3 +275,23 @@ def test_response_states_the_limits_used(client):
         "horizontal": wh["travel"]["max_acceleration"],
         "vertical": wh["lift"]["max_acceleration"],
     }
+
+
+@pytest.mark.parametrize("acceleration", [None, {"horizontal": 0.5, "vertical": 0.5}])
+def test_a_plain_request_skips_the_analytics_and_answers_as_they_would(client, acceleration):
+    """Without any SPEC §16 field the route answers from the means alone; the same rack asked
+    through the analytics (one class holding everything: random storage) agrees."""
+    body = {"rack": {"length": 100, "height": 30}, "load_unload_time": 10,
+            "max_velocity": {"horizontal": 3, "vertical": 1}}  # fmt: skip
+    if acceleration:
+        body["max_acceleration"] = acceleration
+    plain = client.post("/cycle-time", json=body).json()
+    one = {"name": "all", "space_share": 1.0, "request_share": 1.0}
+    full = client.post("/cycle-time", json={**body, "storage": "class", "classes": [one]}).json()
+    assert plain["storage"] == "random" and plain["classes"] == [] and plain["queue"] is None
+    assert plain["dwell"]["location"] == [0.0, 0.0] == full["dwell"]["location"]
+    assert plain["dwell"]["retrieval_response"] == pytest.approx(
+        full["dwell"]["retrieval_response"], rel=1e-9
+    )
+    for key in ("single_command", "dual_command", "expected_one_way", "travel_between"):
+        assert plain[key] == pytest.approx(full[key], rel=1e-9), key

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from core import conventions as cv
+from core.errors import InvalidInput
 from core.sim import Obstacle, simulate
 from schemas.simulate import ContactOut, Sample, SimulateRequest, SimulateResponse
 from service.mappers import distance_body_to_core
@@ -34,6 +36,12 @@ def compute(body: SimulateRequest, warehouse: object = None) -> SimulateResponse
     time_step = body.time_step
     if time_step is None:
         straight = float(np.linalg.norm(goal - np.asarray(moving.position))) / body.speed
+        if not straight <= cv.MAX_DURATION:  # inf too (a speed of 5e-324 m/s)
+            raise InvalidInput(
+                f"speed = {body.speed!r} m/s: the straight move to the goal would take "
+                f"{straight:g} s, over the {cv.MAX_DURATION:g} s bound on durations",
+                loc=("speed",),
+            )
         time_step = max(straight / (body.steps or DEFAULT_STEPS), 1e-9)
     result = simulate(
         moving,

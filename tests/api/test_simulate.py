@@ -104,3 +104,13 @@ def test_non_finite_goal(client):
         headers={"content-type": "application/json"},
     )
     assert r.status_code == 422
+
+
+def test_a_speed_too_small_for_any_duration_is_a_422_naming_it(client):
+    """Found by the fuzzer: a subnormal speed made the time step infinite (null on the wire)."""
+    body = {"body": {"shape": {"kind": "sphere", "radius": 0.1}, "position": [0, 5]},
+            "goal": [0, 0], "speed": 5e-324, "steps": 10}  # fmt: skip
+    r = client.post("/simulate", json=body)
+    assert r.status_code == 422, r.text
+    (err,) = r.json()["detail"]
+    assert err["loc"] == ["body", "speed"] and "5e-324" in err["msg"] and "1e+06 s" in err["msg"]

@@ -31,6 +31,7 @@ from schemas.common import (
     ResponseModel,
     Speed,
 )
+from schemas.sweep import SweepOut, SweepRequest
 from schemas.warehouse import Location
 
 #: Most entries of ``compare_n`` (the paper's family is 2..10).
@@ -106,7 +107,9 @@ class PlanRequest(RequestModel):
     ``waypoints`` or ``position_limits`` plans a time-optimal state-to-state move instead
     (SPEC §14, ``core.motion.state_to_state``; ``duration``, ``n``, ``compare_n`` and
     ``clearance`` are then refused). Sampling: at most one of ``samples``, ``sample_period``,
-    ``at_times`` (default 101 samples), at most 1,000,000 sample-axis values.
+    ``at_times`` (default 101 samples), at most 1,000,000 sample-axis values. ``sweep`` carries
+    a body along the planned move through a scene (SPEC §15, any profile): its certified first
+    contact and least clearance.
     """
 
     model_config = ConfigDict(json_schema_extra={"examples": [_PAPER, _MIN_TIME, _FAMILY, _CRANE]})
@@ -133,6 +136,12 @@ class PlanRequest(RequestModel):
         default=False,
         description="check the crane (mast, carriage, fork, camera) against the rack structure "
         "along the move; needs from/to_location or three axes [x, z, y] of the crane",
+    )
+    sweep: SweepRequest | None = Field(
+        default=None,
+        description="carry a convex body along the planned move (up to three axes place it on "
+        "world x, y, z) through up to 10,000 obstacles: the first contact and the least "
+        "clearance, certified over the whole move (not sampled), with any profile",
     )
     duration: Duration | None = Field(
         default=None,
@@ -258,20 +267,30 @@ class PlanRequest(RequestModel):
 
 
 class ClearanceOut(ResponseModel):
-    """The crane's least distance to the rack structure along the move (SPEC §8)."""
+    """The crane's least distance to the rack structure along the move (SPEC §8), certified by
+    the sweep of each part (SPEC §15): not sampled."""
 
-    min_distance: float = Field(description="[m] 0 when touching or overlapping")
+    min_distance: float = Field(
+        description="[m] the least distance found (0 when touching or overlapping); the true "
+        "minimum is at most 1e-6 m below it when certified"
+    )
     time_of_min: float = Field(description="[s]")
     part: str = Field(description="crane part nearest the structure: mast, carriage, fork, camera")
     structure: str = Field(description="structure part nearest it (as named by GET /warehouse)")
     first_contact_time: float | None = Field(
-        description="[s] first checked instant with contact; null when the move is clear"
+        description="[s] the first instant a part touches the structure (within 1e-6 m): "
+        "no part touches it before; null when the move is clear"
     )
     first_contact_part: str | None
     first_contact_structure: str | None
-    checks: int = Field(description="instants checked, evenly spread over the move")
+    checks: int = Field(description="GJK distance queries the certified sweeps used")
     guaranteed_clear: bool = Field(
-        description="min_distance exceeds what any part can move between two checks"
+        description="certified: no part touches the structure at any instant of the move"
+    )
+    certified: bool = Field(
+        default=True,
+        description="the answer holds over the whole move (false only when the sweeps' "
+        "evaluation budget ran out)",
     )
 
 
@@ -369,6 +388,10 @@ class PlanResponse(RecordedResponse):
     )
     clearance: ClearanceOut | None = Field(
         default=None, description="with clearance: true, the crane against the rack"
+    )
+    sweep: SweepOut | None = Field(
+        default=None,
+        description="with sweep: the carried body's certified first contact and least clearance",
     )
     samples: PlanSamples
     alternatives: list[PlanAlternative] | None = Field(

@@ -1,12 +1,13 @@
-"""Clearance of a stacker crane moving along a planned trajectory in its rack (SPEC §8).
+"""Clearance of a stacker crane moving along a planned trajectory in its rack (SPEC §8), certified.
 
-The crane's parts (mast, carriage, fork, camera) are placed by the direct kinematics of
-``core.asrs.warehouse.Warehouse.crane_parts`` at the axis positions of the plan (axes in the
-order travel x, lift z, fork y) and their GJK distance to the rack structure is measured at
-``checks`` instants evenly spread over the move. Between two instants a part moves at most
-``speed · Δt`` (``speed`` = the norm of the axes' peak speeds), so a minimum distance above
-``speed · Δt`` at every instant guarantees the whole move is clear; ``guaranteed_clear`` says
-whether that bound holds. Units and frames: see ``core.conventions``.
+Each crane part (mast, carriage, fork, camera: ``Warehouse.crane_parts``) is a box carried by
+some of the crane's axes (the mast by travel, the carriage and the camera by travel and lift,
+the fork by all three). Which axes, and where the part is at zero, are read from the direct
+kinematics itself: the part's centre at zero axis values, and how it moves per unit of each
+axis. Each part is then swept along the plan through the rack's uprights and beams
+(``core.geometry.sweep``, SPEC §15): no part touches the structure before
+``first_contact_time``, certified at every instant (not at sampled ones), and the least
+distance is known within the sweep's tolerance. Units and frames: see ``core.conventions``.
 """
 
 from __future__ import annotations
@@ -18,23 +19,27 @@ from functools import lru_cache
 import numpy as np
 
 from core.asrs.warehouse import Warehouse
-from core.geometry import Body, Box, scene_distance
+from core.geometry import Body, Box, Obstacles
+from core.geometry.sweep import DEFAULT_SWEEP_TOLERANCE, SweepResult, sweep
+from core.motion.path import plan_path
 from core.motion.planner import TrajectoryPlan
-from core.motion.trapezoid import evaluate
+from core.motion.state_to_state import StateToStatePlan
 
 #: Parts checked against the structure, in the order ``Warehouse.crane_parts`` returns them.
 CRANE_PARTS = ("mast", "carriage", "fork", "camera")
-DEFAULT_CHECKS = 400
 
 
 @dataclass(frozen=True)
 class Clearance:
-    """The least distance between the crane and the structure along the move.
+    """The least distance between the crane and the structure along the move, certified.
 
-    ``min_distance`` [m] (0 when touching or overlapping) at ``time_of_min`` [s], between crane
-    part ``part`` and structure part ``structure``; ``first_contact_time`` [s] is the first
-    checked instant at which a part touches the structure (None if none does);
-    ``guaranteed_clear`` is True when the margin covers the motion between checks.
+    ``min_distance`` [m] (0 when touching or overlapping; at most the sweep's tolerance above
+    the true minimum when ``certified``) at ``time_of_min`` [s], between crane part ``part`` and
+    structure part ``structure``; ``first_contact_time`` [s] is the first instant at which a
+    part touches the structure (within the tolerance; no part touches it before), None if none
+    does; ``checks`` counts the GJK queries of the sweeps; ``guaranteed_clear``: certified that
+    no part touches the structure at any instant; ``certified``: both answers hold over the
+    whole move (False only when a sweep's evaluation budget ran out).
     """
 
     min_distance: float
@@ -46,60 +51,87 @@ class Clearance:
     first_contact_structure: str | None
     checks: int
     guaranteed_clear: bool
+    certified: bool
+
+
+@dataclass(frozen=True)
+class CarriedPart:
+    """A crane part as a swept body: its box at zero axis values and the axes that carry it."""
+
+    name: str
+    body: Body
+    axes_to_xyz: tuple[int | None, int | None, int | None]
 
 
 @lru_cache(maxsize=8)
-def _structure(warehouse: Warehouse) -> tuple[tuple[Body, ...], tuple[str, ...]]:
+def _structure(warehouse: Warehouse) -> tuple[Obstacles, tuple[str, ...]]:
     parts = warehouse.structure()
-    bodies = tuple(Body(Box(np.asarray(p.half_extents)), np.asarray(p.center)) for p in parts)
-    return bodies, tuple(p.name for p in parts)
+    bodies = [Body(Box(np.asarray(p.half_extents)), np.asarray(p.center)) for p in parts]
+    return Obstacles(bodies), tuple(p.name for p in parts)
+
+
+@lru_cache(maxsize=8)
+def carried_parts(warehouse: Warehouse) -> tuple[CarriedPart, ...]:
+    """The crane's parts with the plan axis (travel 0, lift 1, fork 2) moving each world
+    coordinate, read from ``crane_parts(x, z, y)``: a unit step of an axis must move a part
+    by a unit along one world coordinate, or not at all."""
+    zero = warehouse.crane_parts(0.0, 0.0, 0.0)
+    axes: list[list[int | None]] = [[None, None, None] for _ in zero]
+    for axis, args in enumerate(((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))):
+        for j, (moved, still) in enumerate(zip(warehouse.crane_parts(*args), zero, strict=True)):
+            step = np.subtract(moved.center, still.center)  # a unit vector, up to rounding
+            if np.all(np.abs(step) <= 1e-9):
+                continue
+            coordinate = int(np.argmax(np.abs(step)))
+            unit = np.zeros(3)
+            unit[coordinate] = 1.0
+            if not np.allclose(step, unit, rtol=0.0, atol=1e-9):
+                raise AssertionError(f"{still.name}: the crane's axes must translate its parts")
+            axes[j][coordinate] = axis
+    return tuple(
+        CarriedPart(p.name, Body(Box(np.asarray(p.half_extents)), np.asarray(p.center)), tuple(a))  # type: ignore[arg-type]
+        for p, a in zip(zero, axes, strict=True)
+    )
 
 
 def crane_clearance(
-    warehouse: Warehouse, plan: TrajectoryPlan, *, checks: int = DEFAULT_CHECKS
+    warehouse: Warehouse,
+    plan: TrajectoryPlan | StateToStatePlan,
+    *,
+    tolerance: float = DEFAULT_SWEEP_TOLERANCE,
 ) -> Clearance:
-    """Check the crane against the rack along ``plan`` (3 axes: travel x, lift z, fork y).
+    """Sweep the crane's parts along ``plan`` (3 axes: travel x, lift z, fork y) through the rack.
 
     Parameters
     ----------
     warehouse : Warehouse
-    plan : TrajectoryPlan
+    plan : TrajectoryPlan or StateToStatePlan
         With exactly three axes, [m].
-    checks : int
-        Instants checked, evenly spread over ``[0, plan.duration]`` (at least 2).
+    tolerance : float, [m]
+        Of each part's sweep (``core.geometry.sweep``).
     """
     structure, names = _structure(warehouse)
-    k = max(int(checks), 2)
-    times = np.linspace(0.0, plan.duration, k)
-    q, _, _ = evaluate(
-        plan.current_position, plan.target_position, plan.axis_durations, plan.n, times
-    )
-    speed = float(np.linalg.norm(plan.peak_velocity))
-    step = speed * (plan.duration / (k - 1)) if k > 1 else 0.0
-    best = (math.inf, 0.0, "", "")
-    first: tuple[float, str, str] | None = None
-    for j, t in enumerate(times):
-        x, z, y = q[0, j], q[1, j], q[2, j]
-        for part in warehouse.crane_parts(x, z, y):
-            body = Body(Box(np.asarray(part.half_extents)), np.asarray(part.center))
-            # nearest and min_distance are exact over the whole structure whatever max_distance;
-            # 0 keeps the per-obstacle results to the colliding ones
-            res = scene_distance(body, structure, max_distance=0.0, penetration=False)
-            if res.nearest is None:
-                continue
-            d = res.min_distance
-            if d < best[0]:
-                best = (d, float(t), part.name, names[res.nearest])
-            if d <= 0.0 and first is None:
-                first = (float(t), part.name, names[res.nearest])
+    results: list[tuple[str, SweepResult]] = []
+    for part in carried_parts(warehouse):
+        path = plan_path(plan, part.axes_to_xyz)
+        results.append((part.name, sweep(part.body, structure, path, tolerance=tolerance)))
+    nearest_part, nearest = min(results, key=lambda item: item[1].min_clearance)
+    touching = [
+        (r.first_contact_time, name, r) for name, r in results if r.first_contact_time is not None
+    ]
+    first = min(touching, key=lambda item: item[0]) if touching else None
+    certified = all(r.certified for _, r in results)
+    lower = min(r.min_clearance_lower_bound for _, r in results)
+    obstacle = nearest.min_clearance_obstacle
     return Clearance(
-        min_distance=float(best[0]),
-        time_of_min=best[1],
-        part=best[2],
-        structure=best[3],
+        min_distance=float(nearest.min_clearance) if math.isfinite(nearest.min_clearance) else 0.0,
+        time_of_min=nearest.min_clearance_time,
+        part=nearest_part,
+        structure=names[obstacle] if obstacle is not None else "",
         first_contact_time=None if first is None else first[0],
         first_contact_part=None if first is None else first[1],
-        first_contact_structure=None if first is None else first[2],
-        checks=k,
-        guaranteed_clear=best[0] > step,
+        first_contact_structure=None if first is None else names[first[2].first_contact_obstacle],  # type: ignore[index]
+        checks=sum(r.evaluations for _, r in results),
+        guaranteed_clear=certified and first is None and lower > 0.0,
+        certified=certified,
     )

@@ -1,7 +1,8 @@
 """``POST /plan``: the seed paper's n-period trajectories for 1 to 16 axes (SPEC §4).
 
 ``compute`` and ``inline`` are this endpoint's entries in the registry (``service.endpoints``),
-which serves the route.
+which serves the route. With ``sweep`` (SPEC §15) the planned move also carries a body through
+a scene (``core.geometry.sweep``): ``_sweep_scene`` maps the wire bodies, ``_sweep`` the rest.
 """
 
 from __future__ import annotations
@@ -14,9 +15,15 @@ import numpy as np
 
 from core.asrs.clearance import crane_clearance
 from core.asrs.warehouse import Warehouse
+from core.errors import InvalidInput
+from core.geometry import Body, Obstacles
+from core.geometry.sweep import clearance_at, sweep
 from core.motion import StateToStatePlan, TrajectoryPlan, plan_state_to_state, plan_trapezoid
+from core.motion.path import plan_path
 from core.motion.state_to_state import kernels_ready
 from schemas.plan import ClearanceOut, PlanRequest
+from schemas.sweep import CURVE_POINTS, SweepRequest
+from service.mappers import distance_body_to_core
 
 CRANE_AXES = ["travel", "lift", "fork"]
 
@@ -79,6 +86,7 @@ def _payload(plan: TrajectoryPlan) -> dict[str, Any]:
         "peak_acceleration": c(plan.peak_acceleration),
         "axes": None,
         "clearance": None,
+        "sweep": None,
         "samples": {
             "time": c(plan.time),
             "position": c(plan.position),
@@ -168,6 +176,7 @@ def _state_to_state_payload(plan: StateToStatePlan) -> dict[str, Any]:
         "peak_acceleration": c(plan.peak_acceleration),
         "axes": None,
         "clearance": None,
+        "sweep": None,
         "samples": samples,
         "alternatives": None,
         "profile": plan.profile,
@@ -189,8 +198,9 @@ INLINE_VALUES = 100_000
 
 def inline(body: PlanRequest) -> bool:
     """A plan cheap enough to compute on the event loop: bounded sampling, no clearance check,
-    no waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds) and,
-    for a state-to-state plan, its compiled kernels already in this process (the first such
+    no sweep (up to 10,000 obstacles: milliseconds to seconds, and a first compile), no
+    waypoints (up to 1,000 segments to choose velocities for: tens of ms to seconds) and, for a
+    state-to-state plan, its compiled kernels already in this process (the first such
     plan compiles or loads them: up to tens of seconds, which must not hold the event loop).
 
     A typical plan takes a millisecond or two; the hop to the thread pool costs about as much
@@ -202,7 +212,7 @@ def inline(body: PlanRequest) -> bool:
         count = len(body.at_times)
     if body.sample_period is None and count is None:
         count = 101
-    simple = not body.clearance and body.waypoints is None
+    simple = not body.clearance and body.sweep is None and body.waypoints is None
     simple = simple and (not _is_state_to_state(body) or kernels_ready())
     return simple and count is not None and count * axes <= INLINE_VALUES
 
@@ -219,9 +229,12 @@ def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
     """
     axes = _axes(body, warehouse)
     if _is_state_to_state(body):
-        out = _state_to_state_payload(_state_to_state(body, axes))
+        moved = _state_to_state(body, axes)
+        out = _state_to_state_payload(moved)
         if axes.names is not None:
             out["axes"] = axes.names
+        if body.sweep is not None:
+            out["sweep"] = _sweep(body.sweep, moved)
         return out
     result = plan_trapezoid(
         current_position=axes.current,
@@ -242,4 +255,50 @@ def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
     if body.clearance:
         clearance = crane_clearance(warehouse, result)
         out["clearance"] = ClearanceOut(**dataclasses.asdict(clearance)).model_dump()
+    if body.sweep is not None:
+        out["sweep"] = _sweep(body.sweep, result)
     return out
+
+
+def _sweep_scene(req: SweepRequest) -> tuple[Body, Obstacles]:
+    """The wire's moving body and obstacles as core bodies (errors name ``sweep.<field>``)."""
+    body = distance_body_to_core(req.body, ("sweep", "body"))
+    shapes: dict[tuple[Any, ...], Any] = {}
+    obstacles = [
+        distance_body_to_core(ob, ("sweep", "obstacles", i), shapes)
+        for i, ob in enumerate(req.obstacles)
+    ]
+    return body, Obstacles(obstacles)
+
+
+def _sweep(req: SweepRequest, plan: TrajectoryPlan | StateToStatePlan) -> dict[str, Any]:
+    """The ``sweep`` response: the certified first contact and least clearance of the carried
+    body, and the clearance curve at ``CURVE_POINTS`` instants (plus the two reported ones)."""
+    try:
+        path = plan_path(plan, req.axes_to_xyz, req.offset)
+    except InvalidInput as err:
+        raise type(err)(f"sweep.{err.message}", loc=("sweep", *err.loc)) from None
+    body, obstacles = _sweep_scene(req)
+    r = sweep(body, obstacles, path, margin=req.margin, tolerance=req.tolerance)
+    marks = [r.min_clearance_time]
+    if r.first_contact_time is not None:
+        marks.append(r.first_contact_time)
+    times = np.unique(np.concatenate([np.linspace(0.0, path.duration, CURVE_POINTS), marks]))
+    clearance, nearest = clearance_at(body, obstacles, path, times)
+    vector = None if r.first_contact_point is None else r.first_contact_point.tolist()
+    return {
+        "first_contact_time": r.first_contact_time,
+        "first_contact_obstacle": r.first_contact_obstacle,
+        "first_contact_point": vector,
+        "first_contact_position": None
+        if r.first_contact_position is None
+        else r.first_contact_position.tolist(),
+        "min_clearance": r.min_clearance,
+        "min_clearance_lower_bound": r.min_clearance_lower_bound,
+        "min_clearance_time": r.min_clearance_time,
+        "min_clearance_obstacle": r.min_clearance_obstacle,
+        "certified": r.certified,
+        "certified_until": r.certified_until,
+        "evaluations": r.evaluations,
+        "samples": {"time": times, "clearance": clearance, "obstacle": nearest},
+    }

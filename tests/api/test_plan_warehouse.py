@@ -49,19 +49,18 @@ def test_clearance_of_a_retracted_fork_and_an_extended_one(client, wh):
     # travelling with the fork extended into the left rack hits the next upright
     bw, lh = cfg["bay_width"], cfg["level_height"]
     reach = cfg["aisle_width"] / 2 + cfg["rack_depth"] / 2
-    r = client.post(
-        "/plan",
-        json={
-            "current_position": [2.5 * bw, lh, reach],
-            "target_position": [6.5 * bw, lh, reach],
-            "max_velocity": [3, 1, 0.6],
-            "max_acceleration": 0.5,
-            "clearance": True,
-        },
-    )
+    extended = {
+        "current_position": [2.5 * bw, lh, reach],
+        "target_position": [6.5 * bw, lh, reach],
+        "max_velocity": [3, 1, 0.6],
+        "max_acceleration": 0.5,
+    }
+    r = client.post("/plan", json={**extended, "clearance": True})
     c = r.json()["clearance"]
-    assert c["min_distance"] == 0.0 and c["first_contact_part"] == "fork"
+    # certified (SPEC §15): touching within the sweep's tolerance, not a sampled 0
+    assert c["min_distance"] <= 1e-6 and c["first_contact_part"] == "fork"
     assert c["first_contact_structure"].startswith("left/upright_3")
+    assert c["certified"] is True and c["guaranteed_clear"] is False
     # contact when the fork's leading edge reaches the upright at x = 3·bay_width
     fork_half_x = cfg["crane"]["fork_half_extents"][0]
     x_contact = 3 * bw - cfg["upright_width"] / 2 - fork_half_x
@@ -69,7 +68,9 @@ def test_clearance_of_a_retracted_fork_and_an_extended_one(client, wh):
     x = np.array(r.json()["samples"]["position"][0])
     t_contact = np.interp(x_contact, x, t)
     assert c["first_contact_time"] == pytest.approx(t_contact, abs=r.json()["duration"] / 300)
-    assert c["guaranteed_clear"] is False
+    # ... and exactly there: the plan at first_contact_time puts the edge on the upright
+    at = client.post("/plan", json={**extended, "at_times": [c["first_contact_time"]]}).json()
+    assert at["samples"]["position"][0][0] == pytest.approx(x_contact, abs=1e-6)
 
 
 @pytest.mark.parametrize(

@@ -145,7 +145,9 @@ class SweepResult:
     evaluations : int
         GJK queries used.
     margin, tolerance : float, [m]
-        As asked.
+        As asked; ``tolerance`` raised, if need be, to what double precision certifies at the
+        scene's coordinates (``4·slack + 2·GJK tolerance``: ~1e-13 m at 100 m, ~1e-8 m at
+        1e5 m).
     """
 
     first_contact_time: float | None
@@ -267,6 +269,8 @@ def sweep(
         )  # fmt: skip
     slack = _slack(body, scene, path)
     gtol = min(DEFAULT_TOLERANCE, tolerance * 1e-2)
+    # no finer than double precision certifies at these coordinates (~1e-13 m at 100 m)
+    tolerance = max(tolerance, 4.0 * slack + 2.0 * gtol)
     edges = np.linspace(0.0, duration, CHUNKS + 1)
     boxes = _sk.chunk_boxes(path.breaks, path.coefficients, body._row, edges, slack)
     gaps = np.empty((n, CHUNKS))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from core.geometry.sweep import clearance_at, sweep
 from core.motion import StateToStatePlan, TrajectoryPlan, plan_state_to_state, plan_trapezoid
 from core.motion.path import plan_path
 from core.motion.state_to_state import kernels_ready
+from schemas.distance import Body as WireBody
 from schemas.plan import ClearanceOut, PlanRequest
 from schemas.sweep import CURVE_POINTS, SweepRequest
 from service.mappers import distance_body_to_core
@@ -260,12 +261,30 @@ def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
     return out
 
 
+class _ArrayPose(NamedTuple):
+    """A wire body with its pose as float64 arrays, for ``distance_body_to_core``: once the
+    kernels are warm, ``core.geometry.Body`` packs arrays in one compiled call, while lists go
+    through numba's failed dispatch first (0.2-0.6 ms a body: most of a 1,000-body request)."""
+
+    shape: Any
+    position: np.ndarray
+    quat_xyzw: np.ndarray
+    linear: Any
+
+
+def _posed(body: WireBody) -> _ArrayPose:
+    f64 = np.float64
+    return _ArrayPose(
+        body.shape, np.asarray(body.position, f64), np.asarray(body.quat_xyzw, f64), body.linear
+    )
+
+
 def _sweep_scene(req: SweepRequest) -> tuple[Body, Obstacles]:
     """The wire's moving body and obstacles as core bodies (errors name ``sweep.<field>``)."""
-    body = distance_body_to_core(req.body, ("sweep", "body"))
+    body = distance_body_to_core(_posed(req.body), ("sweep", "body"))  # type: ignore[arg-type]
     shapes: dict[tuple[Any, ...], Any] = {}
     obstacles = [
-        distance_body_to_core(ob, ("sweep", "obstacles", i), shapes)
+        distance_body_to_core(_posed(ob), ("sweep", "obstacles", i), shapes)  # type: ignore[arg-type]
         for i, ob in enumerate(req.obstacles)
     ]
     return body, Obstacles(obstacles)

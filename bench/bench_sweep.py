@@ -34,7 +34,7 @@ import coal
 from core.asrs.clearance import _structure, carried_parts
 from core.asrs.warehouse import Warehouse
 from core.geometry import Body, Obstacles, warmup
-from core.geometry.sweep import sweep
+from core.geometry.sweep import sweep, warm_sweep
 from core.motion import plan_trapezoid
 from core.motion.path import plan_path
 from tests.core.sweep_oracle import CoalScene
@@ -212,11 +212,7 @@ def route_row() -> str:
 
 def main() -> None:
     warmup_s = warmup()
-    t0 = time.perf_counter()
-    crane_scene_args = crane_scene(240, 0.0)
-    sweep(crane_scene_args[2], crane_scene_args[3], plan_path(plan_trapezoid(**crane_scene_args[0]),
-          crane_scene_args[1]))  # fmt: skip
-    compile_s = time.perf_counter() - t0
+    compile_s = warm_sweep()
     print("## Certified sweep (/plan sweep) against coal sampled at 10^4 instants\n")
     print(
         "Ours certifies every instant (first contact and least clearance within 1e-6 m); coal "

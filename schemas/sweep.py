@@ -32,7 +32,8 @@ class SweepRequest(RequestModel):
 
     At time ``t`` of the plan the body, as given (its ``position``, ``quat_xyzw``, ``linear``),
     is translated by ``offset`` plus the plan's axis values placed on world x, y, z by
-    ``axes_to_xyz``; it does not rotate.
+    ``axes_to_xyz``; it does not rotate. The sweep covers the move, from 0 to the plan's
+    ``duration`` (the last axis's arrival), whatever the sampling asks.
     """
 
     body: Body = Field(description="the moving body (any /distance body), at zero translation")

@@ -74,6 +74,7 @@ looser, lower bound. Non-convergence is a status, not an exception (as in ``gjk`
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
@@ -89,6 +90,7 @@ from core.geometry.body import Body
 from core.geometry.gjk import DEFAULT_TOLERANCE
 from core.geometry.path import TranslationPath
 from core.geometry.scene import Obstacles
+from core.geometry.shapes import Box, ConvexHull
 
 __all__ = [
     "DEFAULT_SWEEP_TOLERANCE",
@@ -96,6 +98,7 @@ __all__ = [
     "SweepResult",
     "clearance_at",
     "sweep",
+    "warm_sweep",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -321,3 +324,26 @@ def clearance_at(
         body._row, _vertices(body), scene._rows, scene._verts, path.breaks,
         path.coefficients, np.ascontiguousarray(t), DEFAULT_TOLERANCE, 128,
     )  # fmt: skip
+
+
+def warm_sweep() -> float:
+    """Compile (or load from numba's cache) the sweep's kernels: one small sweep and curve per
+    kind of moving body (with and without vertices). Seconds taken: about 30 on a machine
+    without the cache, a fraction of a second with it. Call it after
+    ``core.geometry.warmup`` (the sweep calls its kernels) and before the first request."""
+    t0 = time.perf_counter()
+    path = TranslationPath(
+        np.array([0.0, 1.0]), np.array([[[0.0, 1.0, 0.0, 0.0]] + [[0.0] * 4] * 2])
+    )
+    hull = ConvexHull(
+        np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 0.2]])
+    )
+    scene = [
+        Body(Box(np.array([0.1, 1.0, 1.0])), np.array([0.8, 0.0, 0.0])),
+        Body(hull, np.zeros(3)),
+    ]
+    for shape in (Box(np.array([0.1, 0.1, 0.1])), hull):
+        body = Body(shape, np.array([0.0, 0.0, -1.0]))
+        sweep(body, scene, path, margin=0.01)
+        clearance_at(body, scene, path, np.array([0.0, 1.0]))
+    return time.perf_counter() - t0

@@ -23,7 +23,7 @@ import pytest
 from core.errors import InvalidInput
 from core.geometry import Body, Box, Capsule, ConvexHull, Sphere, warmup
 from core.geometry.shapes import bounding_radius
-from core.geometry.sweep import DEFAULT_SWEEP_TOLERANCE, clearance_at, sweep
+from core.geometry.sweep import DEFAULT_SWEEP_TOLERANCE, clearance_at, sweep, warm_sweep
 from core.motion import plan_trapezoid
 from core.motion.path import plan_path
 from tests.core.sweep_oracle import PROFILES, CoalScene, make_plan
@@ -40,6 +40,7 @@ CASES = [(seed, PROFILES[seed % len(PROFILES)], SIZES[seed % len(SIZES)]) for se
 @pytest.fixture(scope="module", autouse=True)
 def _warm() -> None:
     warmup()
+    warm_sweep()
 
 
 def random_shape(rng: np.random.Generator, kind: str, scale: float):

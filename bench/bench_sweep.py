@@ -144,9 +144,9 @@ def crane_rows() -> list[str]:
     return rows
 
 
-#: (seed, obstacles) of ``tests/core/test_sweep.random_case``: a clear move through clutter, the
+#: (seed, obstacles) of ``tests/core/test_sweep.random_case``: clear moves through clutter, the
 #: same scene's generator at 10,000, and a move that hits
-CLUTTER = ((39, 1000), (39, 10_000), (4, 1000))
+CLUTTER = ((39, 1000), (138, 1000), (39, 10_000), (4, 1000))
 
 
 def clutter_rows() -> list[str]:

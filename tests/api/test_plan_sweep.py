@@ -245,3 +245,20 @@ def test_nan_in_the_sweep_is_a_422_not_a_500(client):
     )
     r = client.post("/plan", content=raw, headers={"content-type": "application/json"})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"][:3] == ["body", "sweep", "margin"]
+
+
+def test_a_sweep_is_kept_and_drawn_like_any_plan(client, rack):
+    """The stored row validates again as a PlanResponse (the renderer's input) and draws."""
+    cfg, bodies, _ = rack
+    body = {
+        "from_location": {"bay": 2, "level": 1},
+        "to_location": {"bay": 5, "level": 2},
+        "samples": 11,
+        "sweep": {**camera(cfg, 0.7), "obstacles": bodies, "margin": 0.05},
+    }
+    out = ok(client, body)
+    assert out["recording"] == "kept"
+    r = client.get(f"/recordings/{out['recording_id']}")
+    assert r.status_code == 200 and len(r.content) > 0
+    row = client.app.state.recorder.get(out["recording_id"])
+    assert row.state == "kept"

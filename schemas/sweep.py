@@ -87,7 +87,7 @@ class SweepOut(ResponseModel):
     first_contact_time: float | None = Field(
         description="[s] the first instant the body comes within margin (+ tolerance) of an "
         "obstacle; before it the body keeps at least margin from every obstacle at every "
-        "instant. null: it keeps margin over the whole move"
+        "instant (0: it starts within margin). null: it keeps margin over the whole move"
     )
     first_contact_obstacle: int | None = Field(description="index of that obstacle")
     first_contact_point: Vector3 | None = Field(

@@ -226,7 +226,9 @@ def compute(body: PlanRequest, warehouse: Warehouse) -> dict[str, Any]:
     ``n``, or stretched to a given ``duration``). From any state to any state
     (``current_velocity``, ``target_velocity``, accelerations), jerk-limited with ``max_jerk``,
     through ``waypoints`` and within ``position_limits``: the time-optimal profile. With
-    ``phase``, ``time`` or ``none`` synchronization across axes.
+    ``phase``, ``time`` or ``none`` synchronization across axes. With ``sweep``, a convex body
+    carried by up to three of the axes through up to 10,000 obstacles: its first contact and
+    least clearance, certified at every instant of the move (not sampled).
     """
     axes = _axes(body, warehouse)
     if _is_state_to_state(body):

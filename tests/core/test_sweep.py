@@ -264,3 +264,13 @@ def test_the_crane_parts_are_carried_by_the_axes_of_their_kinematics():
         "fork": (0, 2, 1),
         "camera": (0, None, 1),
     }
+
+
+def test_the_oracles_branch_and_bound_is_the_minimum_over_every_pair():
+    seed, profile, count = CASES[3]
+    plan, axes, offset, body, obstacles, _ = random_case(seed, profile, count)
+    times = np.linspace(0.0, plan.duration, 25)
+    coal_scene = CoalScene(body, obstacles)
+    for disp in displacements(profile, seed, axes, offset, times):
+        every = min(coal_scene.pair(disp, i) for i in range(len(obstacles)))
+        assert coal_scene.nearest(disp)[0] == every

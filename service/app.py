@@ -182,7 +182,7 @@ def _replay(body: bytes, receive: Receive) -> Receive:
 
 class Warmup:
     """Compiles the GJK kernels in a background thread (``/ready`` is false until done), then
-    the state-to-state planners'."""
+    the state-to-state planners' and the certified sweep's."""
 
     def __init__(self, enabled: bool) -> None:
         self.done = threading.Event()
@@ -206,8 +206,8 @@ class Warmup:
             self.error = f"{type(exc).__name__}: {exc}"
             return
         self.done.set()
-        # then the state-to-state planners' kernels (until they are in, such plans go to the
-        # thread pool: core.motion.state_to_state.kernels_ready)
+        # then the state-to-state planners' and the sweep's kernels (until they are in, such
+        # plans go to the thread pool: core.motion.state_to_state.kernels_ready)
         try:
             from core.motion import plan_state_to_state
 
@@ -217,8 +217,11 @@ class Warmup:
                     max_velocity=1.0, max_acceleration=1.0, max_jerk=jerk,
                     current_velocity=[0.1, 0.0], synchronization="time", samples=3,
                 )  # fmt: skip
+            from core.geometry.sweep import warm_sweep
+
+            warm_sweep()
         except Exception:  # the plans compile their kernels themselves, later
-            log.exception("warming the state-to-state planners failed")
+            log.exception("warming the state-to-state planners and the sweep failed")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -8,11 +8,8 @@ without internet access.
 from __future__ import annotations
 
 import gc
-import hmac
 import logging
 import threading
-import time
-import uuid
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
@@ -22,10 +19,12 @@ from fastapi import FastAPI, Request
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from pydantic import BaseModel, Field
 
-from service.errors import error_body, install_error_handlers
+from service.errors import error_responses, install_error_handlers
 from service.metrics import Metrics
+from service.middleware import RequestContext
+from service.openapi import document
 from service.recording.recorder import Recorder
 from service.routes import recorded, recordings, warehouse
 from service.settings import Settings
@@ -35,124 +34,16 @@ log = logging.getLogger("asrs_motion")
 
 VERSION = "0.1.0"
 _DOCS_ASSETS = Path(fastapi_offline.__file__).parent / "static"
-_OPEN_PATHS = frozenset({"/health"})
 
 
-class RequestContext:
-    """Pure ASGI middleware: request id, API key, body-size limit, request metrics.
+class Readiness(BaseModel):
+    """``/ready``'s answer, 200 or 503 alike."""
 
-    The body is read ahead (bounded by ``max_body_bytes``) so that an oversized body gets a
-    clean 413 before any route sees it; uvicorn has no body limit of its own.
-    """
-
-    def __init__(self, app: ASGIApp, settings: Settings, state: Any) -> None:
-        self.app = app
-        self.max_body = settings.max_body_bytes
-        self.api_key = settings.api_key.encode() if settings.api_key else None
-        self.state = state
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        started = time.perf_counter()
-        rid = uuid.uuid4().hex
-        scope.setdefault("state", {})["request_id"] = rid
-        status_holder = [500]
-
-        async def send_with_id(message: Message) -> None:
-            if message["type"] == "http.response.start":
-                status_holder[0] = message["status"]
-                headers = list(message.get("headers", []))
-                headers.append((b"x-request-id", rid.encode()))
-                message = {**message, "headers": headers}
-            await send(message)
-
-        try:
-            if self.api_key is not None and scope["path"] not in _OPEN_PATHS:
-                if not self._authorized(scope):
-                    await self._reply(
-                        send_with_id,
-                        401,
-                        "unauthorized",
-                        "missing or wrong API key (Authorization: Bearer <key> "
-                        "or X-API-Key: <key>)",
-                        {"www-authenticate": "Bearer"},
-                    )
-                    return
-            if scope["method"] in ("POST", "PUT", "PATCH"):
-                body = await self._read_body(scope, receive)
-                if body is None:
-                    await self._reply(
-                        send_with_id,
-                        413,
-                        "body_too_large",
-                        f"request body is larger than the limit of "
-                        f"{self.max_body} bytes (ASRS_MAX_BODY_BYTES)",
-                    )
-                    return
-                receive = _replay(body, receive)
-            await self.app(scope, receive, send_with_id)
-        finally:
-            metrics = getattr(self.state, "metrics", None)
-            if metrics is not None:
-                route = scope.get("route")
-                path = getattr(route, "path", None) or "unmatched"
-                metrics.observe_request(
-                    scope["method"], path, status_holder[0], time.perf_counter() - started
-                )
-
-    def _authorized(self, scope: Scope) -> bool:
-        headers = dict(scope.get("headers", []))
-        given = headers.get(b"x-api-key")
-        auth = headers.get(b"authorization", b"")
-        if given is None and auth[:7].lower() == b"bearer ":
-            given = auth[7:].strip()
-        return given is not None and hmac.compare_digest(given, self.api_key or b"")
-
-    async def _read_body(self, scope: Scope, receive: Receive) -> bytes | None:
-        headers = dict(scope.get("headers", []))
-        declared = headers.get(b"content-length")
-        if declared is not None and declared.isdigit() and int(declared) > self.max_body:
-            return None
-        chunks: list[bytes] = []
-        size = 0
-        while True:
-            message = await receive()
-            if message["type"] == "http.disconnect":
-                break
-            chunk = message.get("body", b"")
-            size += len(chunk)
-            if size > self.max_body:
-                return None
-            chunks.append(chunk)
-            if not message.get("more_body", False):
-                break
-        return b"".join(chunks)
-
-    @staticmethod
-    async def _reply(
-        send: Send, status: int, type_: str, msg: str, headers: dict[str, str] | None = None
-    ) -> None:
-        response = JSONResponse(error_body(type_, [], msg), status_code=status, headers=headers)
-        await response({"type": "http"}, _no_receive, send)
-
-
-async def _no_receive() -> Message:
-    return {"type": "http.disconnect"}
-
-
-def _replay(body: bytes, receive: Receive) -> Receive:
-    sent = False
-
-    async def replay() -> Message:
-        nonlocal sent
-        if not sent:
-            sent = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        return await receive()
-
-    return replay
+    ready: bool = Field(description="warm and the recorder able to keep recordings")
+    warm: bool = Field(description="the GJK kernels are compiled")
+    warmup_error: str | None = Field(description="why the warm-up failed, if it did")
+    warmup_seconds: float | None = Field(description="[s] the warm-up's duration")
+    recorder: dict[str, Any] = Field(description="the recorder's state: 'ok', 'faulted' (why)")
 
 
 class Warmup:
@@ -224,6 +115,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
         docs_url=None,
         redoc_url=None,
+        # /plan/ is a 404 naming /plan, not a redirect built from the Host header
+        redirect_slashes=False,
+        # operation ids are the functions' names: plan, cycle_time, get_recording...
+        generate_unique_id_function=lambda route: route.name,
     )
     app.state.settings = settings
     app.state.warmup = Warmup(settings.warmup)
@@ -236,8 +131,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestContext, settings=settings, state=app.state)
     app.mount("/static/docs", StaticFiles(directory=_DOCS_ASSETS), name="docs-assets")
 
-    for module in (recorded, warehouse, recordings):
-        app.include_router(module.router)
+    app.include_router(recorded.router)
+    app.include_router(recordings.router)
+    app.include_router(warehouse.router, responses=error_responses(401, 500, 503))
 
     @app.get("/docs", include_in_schema=False)
     def docs() -> HTMLResponse:
@@ -249,14 +145,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             swagger_favicon_url="/static/docs/favicon.png",
         )
 
-    @app.get("/health", tags=["operations"])
+    @app.get("/health", tags=["operations"], responses=error_responses(500, 503))
     def health() -> dict[str, str]:
-        """Liveness: the process answers."""
+        """Liveness: the process answers (no key needed; ``HEAD`` too)."""
         return {"status": "ok"}
 
-    @app.get("/ready", tags=["operations"])
+    @app.get(
+        "/ready",
+        tags=["operations"],
+        response_model=Readiness,
+        responses={503: {"model": Readiness, "description": "not ready: says why"}}
+        | error_responses(500),
+    )
     def ready(request: Request) -> JSONResponse:
-        """Readiness: GJK kernels compiled and the recorder able to write."""
+        """Readiness: GJK kernels compiled and the recorder able to write (no key needed)."""
         warm = app.state.warmup
         rec_ok, rec_state = request.app.state.recorder.ready()
         body = {
@@ -268,12 +170,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         }
         return JSONResponse(body, status_code=200 if body["ready"] else 503)
 
-    @app.get("/metrics", tags=["operations"], response_class=Response)
+    @app.get(
+        "/metrics",
+        tags=["operations"],
+        response_class=Response,
+        responses={
+            200: {
+                "content": {"text/plain": {"schema": {"type": "string"}}},
+                "description": "the Prometheus text exposition",
+            }
+        }
+        | error_responses(401, 500, 503),
+    )
     def metrics() -> Response:
-        """Prometheus metrics: requests, latency, recordings written/dropped/failed, bytes."""
+        """Prometheus metrics: requests, latency, recordings written/dropped/failed, bytes
+        (``ASRS_METRICS_KEY``, the API key, or open with ``ASRS_METRICS_OPEN``)."""
         if app.state.metrics is None:
             return Response(b"", media_type="text/plain")
         payload, content_type = app.state.metrics.render()
         return Response(payload, media_type=content_type)
 
+    document(app)
     return app

@@ -24,8 +24,13 @@ RecorderDep = Annotated[Recorder, Depends(get_recorder)]
 
 
 def request_id(request: Request) -> str:
-    """The request id (32 hex digits) set by the request-id middleware."""
+    """The request id (32 hex digits) set by the middleware: the recording's id."""
     return request.scope["state"]["request_id"]
+
+
+def correlation_id(request: Request) -> str | None:
+    """The client's own id of the request (its ``X-Request-Id``, when safe), or None."""
+    return request.scope["state"].get("correlation_id")
 
 
 def encode_result(result: BaseModel | Mapping[str, Any]) -> bytes:
@@ -56,6 +61,7 @@ async def record_and_respond(
     result: BaseModel | Mapping[str, Any],
     *,
     offload: bool = False,
+    record: bool = True,
 ) -> Response:
     """Commit the request's row and answer with the same bytes.
 
@@ -63,7 +69,8 @@ async def record_and_respond(
     ``offload``: large bodies); those bytes become the row (``Recorder.record``) and, with the
     recording fields put in front, the response. When the row is committed, the response
     carries ``recording_id`` (= the request id) and the ``X-Recording-Id`` header; otherwise
-    ``recording_id`` is null and ``recording`` says why (SPEC §9). The route's
+    ``recording_id`` is null and ``recording`` says why (SPEC §9; ``"disabled"`` also when
+    the client asked for no recording, ``record`` false: no row is written). The route's
     ``response_model`` still documents the body in OpenAPI; the fuzzer checks the two agree.
     """
     rid = request_id(request)
@@ -71,7 +78,12 @@ async def record_and_respond(
         request_json, payload = await run_in_threadpool(_encode, body, result)
     else:
         request_json, payload = _encode(body, result)
-    state = await recorder.record(endpoint, rid, request_json, payload)
+    if record:
+        state = await recorder.record(
+            endpoint, rid, request_json, payload, correlation_id=correlation_id(request)
+        )
+    else:
+        state = recorder.opt_out(endpoint)
     kept = state == "kept"
     head = b'{"recording_id":%s,"recording":"%s"' % (
         b'"%s"' % rid.encode() if kept else b"null",

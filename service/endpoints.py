@@ -34,6 +34,9 @@ class Endpoint:
     inline: Callable[[Any], bool]
     render: str
     summary: str
+    #: OpenAPI ``examples`` of the request body: name -> {"summary", "value"} (Swagger UI
+    #: offers each in a list; generated clients document them)
+    examples: dict[str, dict[str, Any]]
 
     @property
     def path(self) -> str:
@@ -62,7 +65,34 @@ def _adapter(model: Any) -> TypeAdapter[Any]:
     return adapter
 
 
-def _endpoint(name: str, request: type[BaseModel], response: Any, module: Any, summary: str):
+def _examples(request: type[BaseModel], *named: tuple[str, str], **extra: dict) -> dict:
+    """The request model's own examples (its ``json_schema_extra``, one copy of each) under
+    names and summaries, in order, then ``extra`` ones given as {"summary", "value"}."""
+    values = request.model_config.get("json_schema_extra", {}).get("examples", [])  # type: ignore[union-attr]
+    if len(values) != len(named):
+        raise ValueError(f"{request.__name__} has {len(values)} examples, {len(named)} named")
+    out = {
+        key: {"summary": summary, "value": value}
+        for (key, summary), value in zip(named, values, strict=True)
+    }
+    return out | extra
+
+
+#: /simulate's slide: the ball meets a wall and slides up it (README, the paper's Fig 7).
+_SLIDE = {
+    "body": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0]},
+    "goal": [6, 3],
+    "speed": 1.0,
+    "time_step": 0.05,
+    "plane": "xy",
+    "on_contact": "slide",
+    "obstacles": [{"shape": {"kind": "box", "half_extents": [0.1, 5, 1]}, "position": [3, 0]}],
+}
+
+
+def _endpoint(
+    name: str, request: type[BaseModel], response: Any, module: Any, summary: str, examples: dict
+):
     return Endpoint(
         name=name,
         request=request,
@@ -71,6 +101,7 @@ def _endpoint(name: str, request: type[BaseModel], response: Any, module: Any, s
         inline=module.inline,
         render=f"service.recording.render.{module.__name__.rsplit('.', 1)[1]}:draw",
         summary=summary,
+        examples=examples,
     )
 
 
@@ -83,6 +114,11 @@ ENDPOINTS: dict[str, Endpoint] = {
             CycleTimeResponse,
             cycle_time,
             "Stacker-crane cycle times: single and dual command, FEM 9.851, concrete jobs",
+            _examples(
+                CycleTimeRequest,
+                ("accelerated_jobs", "A 100 x 30 m rack, with accelerations, handling and jobs"),
+                ("warehouse", "The configured warehouse's rack and crane, jobs at locations"),
+            ),
         ),
         _endpoint(
             "plan",
@@ -90,6 +126,13 @@ ENDPOINTS: dict[str, Endpoint] = {
             PlanResponse,
             plan,
             "Plan a move of 1 to 16 axes with the n-period trapezoid, sampled",
+            _examples(
+                PlanRequest,
+                ("paper", "The paper's mode: two axes, 8 s, n = 3"),
+                ("minimum_time", "Minimum time of a crane's three axes, time-synchronised"),
+                ("family", "The family of the paper's Figs 10-12: n from 2 to 10"),
+                ("crane", "A crane move between warehouse locations, clearance checked"),
+            ),
         ),
         _endpoint(
             "distance",
@@ -97,6 +140,11 @@ ENDPOINTS: dict[str, Endpoint] = {
             DistancePairResponse | DistanceSceneResponse,
             distance,
             "Distance, closest points and penetration between convex bodies (GJK + EPA)",
+            _examples(
+                DistanceRequest,
+                ("pair", "Two bodies: distance, witnesses, normal"),
+                ("scene", "One body among obstacles, those within max_distance listed"),
+            ),
         ),
         _endpoint(
             "simulate",
@@ -104,6 +152,11 @@ ENDPOINTS: dict[str, Endpoint] = {
             SimulateResponse,
             simulate,
             "Move a body toward a goal among obstacles: slide, push, detour or stop",
+            _examples(
+                SimulateRequest,
+                ("detour", "A ball goes around a wall, left or right, whichever is sooner"),
+                slide={"summary": "A ball meets a wall and slides up it", "value": _SLIDE},
+            ),
         ),
     )
 }

@@ -92,6 +92,12 @@ class Metrics:
             ["endpoint"],
             registry=r,
         )
+        self.recordings_opted_out = Counter(
+            "asrs_recordings_opted_out",
+            "Requests answered without a recording because the client sent X-Record: false.",
+            ["endpoint"],
+            registry=r,
+        )
         self.recordings_removed = Counter(
             "asrs_recordings_removed",
             "Recordings deleted by retention, by reason ('age' or 'bytes').",

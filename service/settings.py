@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -19,10 +19,50 @@ class Settings(BaseSettings):
 
     recordings_dir: Path = Field(Path("./recordings"), description="Where .rrd files are kept.")
     recording_enabled: bool = Field(True, description="Write a Rerun recording per request.")
-    api_key: str | None = Field(
-        None, description="When set, every endpoint but /health needs this key."
+    api_key: SecretStr | None = Field(
+        None,
+        description="When set, every endpoint needs this key but the probes (/health, /ready) "
+        "and the documentation (/docs, /openapi.json); never logged, never passed to the "
+        "render workers.",
+    )
+    metrics_open: bool = Field(
+        False, description="Serve /metrics without a key even when api_key is set."
+    )
+    metrics_key: SecretStr | None = Field(
+        None, description="The key of /metrics (a scraper's own), instead of api_key."
     )
     max_body_bytes: int = Field(8 * 1024 * 1024, gt=0, description="Larger bodies get 413.")
+    max_header_bytes: int = Field(
+        16 * 1024,
+        ge=1024,
+        le=1024 * 1024,
+        description="[bytes] request line and headers of one request; larger gets 431.",
+    )
+    header_timeout_seconds: float = Field(
+        10.0,
+        gt=0,
+        le=600,
+        description="[s] from a connection's first byte (or a request's) to its complete "
+        "headers; later: 408 and the connection closed. Also closes a connection that sends "
+        "nothing.",
+    )
+    body_timeout_seconds: float = Field(
+        30.0, gt=0, le=3600, description="[s] to receive a whole request body; later: 408."
+    )
+    keep_alive_seconds: float = Field(
+        5.0, gt=0, le=600, description="[s] an idle keep-alive connection is closed after it."
+    )
+    limit_concurrency: int = Field(
+        1000,
+        ge=1,
+        description="Connections and requests in flight per uvicorn worker; past it: 503.",
+    )
+    shutdown_timeout_seconds: float = Field(
+        5.0,
+        gt=0,
+        le=600,
+        description="[s] a stop waits this long for the requests in flight, then closes them.",
+    )
     warehouse_file: Path | None = Field(
         None, description="JSON warehouse model replacing the built-in demo warehouse."
     )
@@ -71,3 +111,6 @@ class Settings(BaseSettings):
     )
     warmup: bool = Field(True, description="Compile the GJK kernels at start (/ready waits).")
     log_level: str = Field("info")
+    access_log: bool = Field(
+        True, description="One log line per request, with its request and correlation ids."
+    )

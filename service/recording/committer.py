@@ -23,7 +23,8 @@ log = logging.getLogger("asrs_motion.committer")
 BATCH_ROWS = 256
 BATCH_BYTES = 8 * 1024 * 1024
 
-Row = tuple[str, str, int, bytes, bytes]
+#: (id, endpoint, created_ns, request, response, correlation_id)
+Row = tuple[str, str, int, bytes, bytes, str | None]
 
 
 class Committer:

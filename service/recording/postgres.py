@@ -19,7 +19,7 @@ import psycopg
 import psycopg_pool
 
 from service.recording.rows import Done, Row, StoreError
-from service.recording.store import SCHEMA, Store
+from service.recording.store import Store
 
 #: [s] to open a connection, and the longest a statement may take: a database that does not
 #: answer fails the request's recording, not the request.
@@ -89,8 +89,16 @@ class PostgresStore(Store):
         # replicas starting together would race on the catalog: one creates, the others wait
         with self._tx(write=True) as execute:
             execute("SELECT pg_advisory_xact_lock(?)", (_SCHEMA_LOCK,))
-            for statement in (*SCHEMA, _FILES):
-                execute(statement.format(blob=self.BLOB))
+            self._create_in(execute)
+            execute(_FILES)
+
+    def _columns(self, execute: Any, table: str) -> set[str]:
+        found = execute(
+            "SELECT column_name FROM information_schema.columns"
+            " WHERE table_schema = current_schema() AND table_name = ?",
+            (table,),
+        )
+        return {r[0] for r in found}
 
     def close(self) -> None:
         self.pool.close()

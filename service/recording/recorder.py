@@ -124,8 +124,17 @@ class Recorder:
 
     # -- the request path ---------------------------------------------------------------------
 
-    async def record(self, endpoint: str, rid: str, request: bytes, response: bytes) -> str:
+    async def record(
+        self,
+        endpoint: str,
+        rid: str,
+        request: bytes,
+        response: bytes,
+        correlation_id: str | None = None,
+    ) -> str:
         """Commit the row of an answered request; what the answer says of its recording.
+
+        ``correlation_id`` is the client's own id of the request, kept with the row.
 
         An embedded store commits here, on the event loop (tens of microseconds: less than a
         hop to a thread); a store whose commit waits for the disk or the network goes through
@@ -134,7 +143,7 @@ class Recorder:
         refused = self._refuse(endpoint, len(request) + len(response))
         if refused is not None:
             return refused
-        row = (rid, endpoint, time.time_ns(), request, response)
+        row = (rid, endpoint, time.time_ns(), request, response, correlation_id)
         try:
             if self._committer is not None:
                 await asyncio.wrap_future(self._committer.submit(row))
@@ -145,6 +154,12 @@ class Recorder:
         if self.metrics is not None:
             self.metrics.recordings_kept.labels(endpoint).inc()
         return "kept"
+
+    def opt_out(self, endpoint: str) -> str:
+        """A request whose client asked for no recording (``X-Record: false``): counted, no row."""
+        if self.metrics is not None:
+            self.metrics.recordings_opted_out.labels(endpoint).inc()
+        return "disabled"
 
     def _refuse(self, endpoint: str, size: int) -> str | None:
         """Why this request's row is not even tried (disabled, faulted, over the cap), or None

@@ -25,6 +25,8 @@ class Row:
     error: str | None
     attempts: int = 0
     lease_owner: str | None = None
+    #: the client's own id of the request (its ``X-Request-Id``), when it sent one
+    correlation_id: str | None = None
 
 
 @dataclass(frozen=True)

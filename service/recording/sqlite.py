@@ -132,6 +132,9 @@ class SqliteStore(Store):
                 conn.close()
         self._local = threading.local()
 
+    def _columns(self, execute: Any, table: str) -> set[str]:
+        return {r[0] for r in execute("SELECT name FROM pragma_table_info(?)", (table,))}
+
     # -- claims: SQLite has one writer at a time, the claim is exclusive as it is --------------
 
     def _claim_sql(self) -> str:

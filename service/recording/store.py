@@ -28,41 +28,14 @@ from pathlib import Path
 from typing import Any
 
 from service.recording.rows import Done, Job, Row
+from service.recording.schema import create_schema
 
 #: Claims of one row before it is given up as failed (a worker that dies on it counts too).
 MAX_ATTEMPTS = 3
 #: Rows removed by retention per transaction (keeps each write transaction short).
 RETENTION_BATCH = 500
 
-SCHEMA = (
-    """CREATE TABLE IF NOT EXISTS recordings (
-        id TEXT PRIMARY KEY,
-        endpoint TEXT NOT NULL,
-        created_ns BIGINT NOT NULL,
-        request {blob} NOT NULL,
-        response {blob} NOT NULL,
-        body_bytes BIGINT NOT NULL,
-        state TEXT NOT NULL DEFAULT 'pending',
-        attempts INTEGER NOT NULL DEFAULT 0,
-        lease_owner TEXT,
-        lease_until_ns BIGINT,
-        size BIGINT,
-        rendered_ns BIGINT,
-        error TEXT
-    )""",
-    "CREATE INDEX IF NOT EXISTS recordings_by_time ON recordings (created_ns, id)",
-    # the claim's order and the backlog's size, read from the index alone (not the rows: they
-    # hold the bodies)
-    "CREATE INDEX IF NOT EXISTS recordings_pending ON recordings (state, created_ns, body_bytes)"
-    " WHERE state = 'pending'",
-    """CREATE TABLE IF NOT EXISTS render_workers (
-        owner TEXT PRIMARY KEY,
-        seen_ns BIGINT NOT NULL
-    )""",
-    "CREATE TABLE IF NOT EXISTS store_probe (k INTEGER PRIMARY KEY, at_ns BIGINT NOT NULL)",
-)
-
-_ROW = "id, endpoint, created_ns, state, size, error, attempts, lease_owner"
+_ROW = "id, endpoint, created_ns, state, size, error, attempts, lease_owner, correlation_id"
 _JOB = "id, endpoint, created_ns, request, response, attempts"
 
 
@@ -119,30 +92,42 @@ class Store:
 
     # -- schema -------------------------------------------------------------------------------
 
+    def _columns(self, execute: Any, table: str) -> set[str]:
+        """The column names of ``table``."""
+        raise NotImplementedError
+
     def _create(self) -> None:
         with self._tx(write=True) as execute:
-            for statement in SCHEMA:
-                execute(statement.format(blob=self.BLOB))
+            self._create_in(execute)
+
+    def _create_in(self, execute: Any) -> None:
+        create_schema(execute, self.BLOB, lambda table: self._columns(execute, table))
 
     # -- the request path ---------------------------------------------------------------------
 
     def insert(
-        self, rid: str, endpoint: str, created_ns: int, request: bytes, response: bytes
+        self,
+        rid: str,
+        endpoint: str,
+        created_ns: int,
+        request: bytes,
+        response: bytes,
+        correlation_id: str | None = None,
     ) -> None:
         """Commit a pending row; when this returns, the row survives the service being killed."""
-        self.insert_many([(rid, endpoint, created_ns, request, response)])
+        self.insert_many([(rid, endpoint, created_ns, request, response, correlation_id)])
 
-    def insert_many(self, rows: Sequence[tuple[str, str, int, bytes, bytes]]) -> None:
-        """Commit pending rows ``(id, endpoint, created_ns, request, response)``, in one
-        transaction: all of them or none."""
+    def insert_many(self, rows: Sequence[tuple]) -> None:
+        """Commit pending rows ``(id, endpoint, created_ns, request, response[,
+        correlation_id])``, in one transaction: all of them or none."""
         with self._tx(write=True) as execute:
-            for rid, endpoint, created_ns, request, response in rows:
+            for rid, endpoint, created_ns, request, response, *more in rows:
                 execute(
-                    "INSERT INTO recordings"
-                    " (id, endpoint, created_ns, request, response, body_bytes)"
-                    " VALUES (?, ?, ?, ?, ?, ?)",
-                    (rid, endpoint, created_ns, request, response, len(request) + len(response)),
-                )
+                    "INSERT INTO recordings (id, endpoint, created_ns, request, response,"
+                    " body_bytes, correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                    (rid, endpoint, created_ns, request, response,
+                     len(request) + len(response), more[0] if more else None),
+                )  # fmt: skip
 
     def pending(self) -> tuple[int, int]:
         """``(rows, bytes of their bodies)`` waiting to be rendered."""
@@ -165,6 +150,7 @@ class Store:
         *,
         endpoint: str | None = None,
         state: str | None = None,
+        correlation_id: str | None = None,
         since_ns: int | None = None,
         until_ns: int | None = None,
         limit: int = 100,
@@ -179,6 +165,7 @@ class Store:
         for clause, value in (
             ("endpoint = ?", endpoint),
             ("state = ?", state),
+            ("correlation_id = ?", correlation_id),
             ("created_ns >= ?", since_ns),
             ("created_ns < ?", until_ns),
         ):

@@ -1,6 +1,9 @@
 """``GET /recordings`` and ``GET /recordings/{recording_id}``: find and fetch recordings.
 
-The listing is a query on the record of requests (SPEC §13). Ids are validated against
+The listing is a query on the record of requests (SPEC §13): by endpoint (one of the
+registry's, a 422 listing them otherwise), status, creation time, and the client's correlation
+id (its ``X-Request-Id``). ``HEAD /recordings/{id}`` answers the headers a GET would (download
+tools ask it first; the middleware answers every GET route's HEAD). Ids are validated against
 ``^[0-9a-f]{32}$`` before anything else (422 otherwise) and looked up in the store: a file's
 path is built by the store from the row, never from client text, so no client input reaches
 the filesystem. A row not drawn yet is drawn on demand, so a kept id always gets its file.
@@ -17,7 +20,8 @@ from pydantic import Field
 
 from schemas.common import ResponseModel
 from service.deps import RecorderDep
-from service.errors import error_body
+from service.endpoints import ENDPOINTS
+from service.errors import ErrorBody, error_body, error_responses
 from service.recording.rows import Row, StoreError, iso_utc
 
 router = APIRouter(tags=["recordings"])
@@ -27,6 +31,10 @@ CURSOR_PATTERN = r"^[0-9]{1,20}-[0-9a-f]{32}$"
 MAX_PAGE = 1000
 
 RecordingStatus = Literal["pending", "kept", "failed"]
+#: the registry's endpoints: a misspelt one is a 422 that lists them
+EndpointName = Literal[tuple(ENDPOINTS)]  # type: ignore[valid-type]
+#: a client's correlation id, as the middleware accepts it
+CORRELATION_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._:/+=@-]{0,127}$"
 
 
 class RecordingInfo(ResponseModel):
@@ -34,6 +42,9 @@ class RecordingInfo(ResponseModel):
 
     id: str = Field(description="recording id = request id (32 hex digits)")
     endpoint: str = Field(description="the endpoint that was called, e.g. 'plan'")
+    correlation_id: str | None = Field(
+        default=None, description="the client's own id of the request (its X-Request-Id)"
+    )
     created: str = Field(description="when the request was answered, ISO 8601 UTC")
     size: int | None = Field(description="[bytes] size of the .rrd; null until kept")
     status: RecordingStatus = Field(
@@ -67,6 +78,7 @@ def _info(row: Row) -> RecordingInfo:
     return RecordingInfo(
         id=row.id,
         endpoint=row.endpoint,
+        correlation_id=row.correlation_id,
         created=iso_utc(row.created_ns),
         size=row.size,
         status=row.state,
@@ -111,18 +123,22 @@ def _ns(field: str, value: str | None) -> int | None:
 @router.get(
     "/recordings",
     response_model=RecordingList,
-    responses={
-        422: {"description": "a filter is malformed (names the field and the value)"},
-        503: {"description": "the store cannot be read"},
-    },
+    responses=error_responses(401, 422, 500)
+    | {503: {"model": ErrorBody, "description": "the store cannot be read, or overloaded"}},
 )
 def list_recordings(
     recorder: RecorderDep,
     endpoint: Annotated[
-        str | None,
-        Query(pattern=r"^[a-z][a-z0-9-]{0,31}$", description="only this endpoint, e.g. 'plan'"),
+        EndpointName | None, Query(description="only this endpoint, e.g. 'plan'")
     ] = None,
     status: Annotated[RecordingStatus | None, Query(description="only this status")] = None,
+    correlation_id: Annotated[
+        str | None,
+        Query(
+            pattern=CORRELATION_PATTERN,
+            description="only the requests sent with this X-Request-Id (e.g. 'wms-order-4711')",
+        ),
+    ] = None,
     since: Annotated[
         str | None,
         Query(
@@ -152,6 +168,7 @@ def list_recordings(
         items, count, nxt = recorder.page(
             endpoint=endpoint,
             state=status,
+            correlation_id=correlation_id,
             since_ns=since_ns,
             until_ns=until_ns,
             limit=limit,
@@ -174,10 +191,14 @@ def list_recordings(
             "content": {"application/octet-stream": {}},
             "description": "the complete .rrd (open it with `rerun <file>.rrd`)",
         },
-        404: {"description": "no recording with this id (never recorded, or removed)"},
+        404: {
+            "model": ErrorBody,
+            "description": "no recording with this id (never recorded, or removed)",
+        },
         410: {"model": RecordingStatusBody, "description": "the recording could not be drawn"},
-        503: {"description": "the store cannot be read"},
-    },
+        503: {"model": ErrorBody, "description": "the store cannot be read, or overloaded"},
+    }
+    | error_responses(401, 422, 500),
 )
 async def get_recording(
     recorder: RecorderDep,
@@ -185,7 +206,8 @@ async def get_recording(
         str, Path(pattern=ID_PATTERN, description="the recording id (32 hex digits)")
     ],
 ):
-    """The ``.rrd`` file (``application/octet-stream``), drawn now if it was not yet."""
+    """The ``.rrd`` file (``application/octet-stream``), drawn now if it was not yet. ``HEAD``
+    answers the same headers (``content-length`` included) without the file."""
     try:
         row, data = await recorder.fetch(recording_id)
     except StoreError as exc:

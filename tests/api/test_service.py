@@ -63,8 +63,9 @@ def test_api_key(make_client, tmp_path):
     s = Settings(recordings_dir=tmp_path, warmup=False, api_key="s3cret")
     with make_client(s) as c:
         assert c.get("/health").status_code == 200
+        assert c.get("/ready").status_code == 200  # a probe
         assert c.post("/cycle-time", json=CYCLE).status_code == 401
-        assert c.get("/ready").status_code == 401
+        assert c.get("/metrics").status_code == 401
         bad = c.post("/cycle-time", json=CYCLE, headers={"X-API-Key": "nope"})
         assert bad.status_code == 401 and bad.json()["detail"][0]["type"] == "unauthorized"
         ok1 = c.post("/cycle-time", json=CYCLE, headers={"X-API-Key": "s3cret"})
@@ -81,4 +82,5 @@ def test_unknown_path_and_method_have_the_error_shape(client):
 
 def test_wrong_content_type(client):
     r = client.post("/cycle-time", content=b"rack=1", headers={"content-type": "text/plain"})
-    assert 400 <= r.status_code < 500
+    assert r.status_code == 415
+    assert r.json()["detail"][0]["loc"] == ["header", "content-type"]

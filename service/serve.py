@@ -5,19 +5,59 @@ store, and its render workers.
 the environment, else 127.0.0.1:8000; ``ASRS_WORKERS``, else 1). The render workers
 (``ASRS_RENDER_WORKERS``) are started here, once for the whole service, not by each uvicorn
 worker. All processes write their Prometheus counters into one multiprocess folder, so any
-worker's ``/metrics`` reports the whole service. SIGTERM or SIGINT stops it: uvicorn finishes the
-requests in flight, the render workers their batch (what is pending stays in the store for the
-next start), and the process exits with status 0.
+worker's ``/metrics`` reports the whole service.
+
+HTTP limits, from the settings: header size and time and a JSON 503 past
+``ASRS_LIMIT_CONCURRENCY`` (:mod:`service.http`), ``ASRS_KEEP_ALIVE_SECONDS``, and the body's
+size and time (:mod:`service.middleware`); no ``server`` header; one access-log line per
+request with its ids (``asrs_motion.access``, instead of uvicorn's). Bound beyond loopback
+without ``ASRS_API_KEY``, it says at start that anyone who reaches it can read every request.
+
+SIGTERM or SIGINT stops it, sent to this process or to its whole group (systemd, ``docker
+stop`` of a shell, Ctrl-C): the render workers ignore them and are stopped from here; uvicorn
+finishes the requests in flight (at most ``ASRS_SHUTDOWN_TIMEOUT_SECONDS``), the render workers
+their batch (what is pending stays in the store for the next start), and the process exits with
+status 0 (not uvicorn's 128 + the signal).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import ipaddress
+import logging
+import logging.config
 import os
 import shutil
 import signal
 import sys
 import tempfile
+from typing import Any
+
+log = logging.getLogger("asrs_motion")
+
+
+def loopback(host: str) -> bool:
+    """Whether ``host`` is reachable only from this machine."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def log_config(level: str) -> dict[str, Any]:
+    """uvicorn's logging, plus the service's loggers on the same handler."""
+    from uvicorn.config import LOGGING_CONFIG
+
+    config = copy.deepcopy(LOGGING_CONFIG)
+    config["loggers"]["asrs_motion"] = {
+        "handlers": ["default"],
+        "level": level.upper(),
+        "propagate": False,
+    }
+    return config
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,10 +72,19 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["PROMETHEUS_MULTIPROC_DIR"] = metrics_dir
     import uvicorn
 
+    from service.http import BoundedHttpToolsProtocol
     from service.recording.pool import WorkerPool
     from service.settings import Settings
 
     settings = Settings()
+    logging_setup = log_config(settings.log_level)
+    logging.config.dictConfig(logging_setup)
+    if settings.api_key is None and not loopback(args.host):
+        log.warning(
+            "listening on %s without ASRS_API_KEY: anyone who reaches this port can read every "
+            "client's recorded requests and responses (GET /recordings); set ASRS_API_KEY",
+            args.host,
+        )
     workers = args.workers or settings.workers
     pool = None
     if settings.recording_enabled and settings.render_workers > 0:
@@ -56,6 +105,13 @@ def main(argv: list[str] | None = None) -> int:
             port=args.port,
             workers=workers,
             log_level=settings.log_level,
+            log_config=logging_setup,
+            access_log=False,  # the service's own, with the request's ids
+            http=BoundedHttpToolsProtocol,
+            timeout_keep_alive=settings.keep_alive_seconds,  # type: ignore[arg-type]
+            limit_concurrency=settings.limit_concurrency,
+            timeout_graceful_shutdown=settings.shutdown_timeout_seconds,  # type: ignore[arg-type]
+            server_header=False,
         )
     finally:
         if pool is not None:

@@ -56,7 +56,9 @@ class WorkerPool:
         self.started[slot] = time.monotonic()
         try:
             proc = spawn("service.recording.worker", "--child", env=self.env)
-            proc.stdin.write(self.settings.model_dump_json(exclude={"api_key"}).encode() + b"\n")
+            proc.stdin.write(
+                self.settings.model_dump_json(exclude={"api_key", "metrics_key"}).encode() + b"\n"
+            )
             proc.stdin.flush()
         except OSError:
             log.exception("cannot start a render worker")

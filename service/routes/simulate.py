@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from core import conventions as cv
+from core.errors import InvalidInput
 from core.sim import Obstacle, simulate
 from schemas.simulate import ContactOut, Sample, SimulateRequest, SimulateResponse
 from service.mappers import distance_body_to_core
@@ -35,17 +37,30 @@ def compute(body: SimulateRequest, warehouse: object = None) -> SimulateResponse
     if time_step is None:
         straight = float(np.linalg.norm(goal - np.asarray(moving.position))) / body.speed
         time_step = max(straight / (body.steps or DEFAULT_STEPS), 1e-9)
-    result = simulate(
-        moving,
-        goal,
-        obstacles,
-        speed=body.speed,
-        time_step=time_step,
-        max_steps=body.max_steps,
-        on_contact=body.on_contact,
-        plane=body.plane,
-        tolerance=body.tolerance,
-    )
+    try:
+        result = simulate(
+            moving,
+            goal,
+            obstacles,
+            speed=body.speed,
+            time_step=time_step,
+            max_steps=body.max_steps,
+            on_contact=body.on_contact,
+            plane=body.plane,
+            tolerance=body.tolerance,
+        )
+    except InvalidInput as exc:
+        if exc.loc != ("max_distance",):
+            raise
+        # core's scene query refused the reach of one step: a bound on fields the client sent
+        given = "time_step" if body.time_step is not None else "steps"
+        raise InvalidInput(
+            f"one step, speed × time_step = {body.speed:g} m/s × {time_step:g} s = "
+            f"{body.speed * time_step:g} m, is longer than the {cv.MAX_LENGTH:g} m the service "
+            f"computes distances over; use a time_step below "
+            f"{cv.MAX_LENGTH / body.speed:g} s",
+            loc=(given,),
+        ) from None
     steps = np.diff(result.positions, axis=0)
     out = SimulateResponse(
         reached=result.reached,

@@ -1,7 +1,8 @@
 """Child processes of the service: how they are started and what they inherit.
 
 A child runs ``python -m service...`` with the project on its import path and the service's
-environment, minus the API key (a child never answers HTTP and has no use for it).
+environment, minus the API and metrics keys (a child never answers HTTP and has no use for
+them).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 
 _PROJECT = str(Path(__file__).resolve().parent.parent.parent)
 #: environment variables a child does not inherit
-_WITHHELD = ("ASRS_API_KEY",)
+_WITHHELD = ("ASRS_API_KEY", "ASRS_METRICS_KEY")
 
 
 def child_env(**extra: str) -> dict[str, str]:

@@ -1,0 +1,101 @@
+"""How the service runs as an operator starts and stops it: ``python -m service.serve`` (what
+``make serve`` and the image run), a stop by SIGTERM to the whole process group, secrets kept
+from the children, the warning when it is open to the network without a key."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.pg import wait_for
+from tests.server import Server
+
+PLAN = {"current_position": [0.0], "target_position": [1.0], "duration": 1.0, "n": 3.0}
+#: [s] the issue's bound on a stop when idle
+IDLE_STOP = 2.0
+
+
+def children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+def gauge(server: Server, name: str) -> float:
+    for line in httpx.get(server.base + "/metrics", timeout=10).text.splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return -1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigterm_to_the_process_group_stops_an_idle_service_within_2_s_with_status_0(
+    tmp_path, workers
+):
+    server = Server(tmp_path / "service.log", ASRS_WORKERS=str(workers), ASRS_RENDER_WORKERS="2")
+    try:
+        for _ in range(4):
+            assert httpx.post(server.base + "/plan", json=PLAN, timeout=30).status_code == 200
+        # idle: both render workers in their loop, everything drawn
+        wait_for(lambda: gauge(server, "asrs_render_workers") == 2, 60, "two render workers")
+        wait_for(lambda: gauge(server, "asrs_recording_backlog") == 0, 60, "the rows drawn")
+        family = children(server.proc.pid)
+        assert len(family) >= 2 + (workers if workers > 1 else 0)
+    except BaseException:
+        server.stop()
+        raise
+    # what systemd's default stop and `docker stop` of a shell-wrapped process do
+    os.killpg(server.proc.pid, signal.SIGTERM)
+    try:
+        code = server.proc.wait(IDLE_STOP)
+    finally:
+        if server.proc.poll() is None:
+            os.killpg(server.proc.pid, signal.SIGKILL)
+    assert code == 0
+    # no orphan: the render workers and uvicorn's workers (and multiprocessing's resource
+    # tracker, which leaves when its pipe closes) go with it
+    wait_for(lambda: not any(Path(f"/proc/{pid}").exists() for pid in family), 10, "no child left")
+    log = server.log.read_text()
+    assert "exited (code" not in log and "starting another" not in log, log[-3000:]
+    assert "Traceback" not in log, log[-3000:]
+
+
+@pytest.mark.slow
+def test_render_workers_do_not_inherit_the_api_key(tmp_path):
+    key = "k3y-not-for-children-0123456789"
+    server = Server(
+        tmp_path / "service.log",
+        ASRS_API_KEY=key,
+        ASRS_METRICS_KEY=key + "-metrics",
+        ASRS_RENDER_WORKERS="1",
+    )
+    try:
+        wait_for(lambda: children(server.proc.pid), 30, "the render worker")
+        for pid in children(server.proc.pid):
+            environ = Path(f"/proc/{pid}/environ").read_bytes()
+            assert key.encode() not in environ and b"ASRS_API_KEY" not in environ
+            assert b"ASRS_METRICS_KEY" not in environ
+        r = httpx.get(server.base + "/metrics", headers={"x-api-key": key + "-metrics"})
+        assert r.status_code == 200
+    finally:
+        assert server.stop() == 0
+    assert key not in server.log.read_text()
+
+
+@pytest.mark.slow
+def test_bound_beyond_loopback_without_a_key_it_warns_and_with_a_key_it_does_not(tmp_path):
+    # listening on every interface; the test's traffic stays on loopback
+    open_ = Server(tmp_path / "open.log", host="0.0.0.0")
+    assert open_.stop() == 0
+    assert "without ASRS_API_KEY" in open_.log.read_text()
+    keyed = Server(tmp_path / "keyed.log", host="0.0.0.0", ASRS_API_KEY="s3cret")
+    assert keyed.stop() == 0
+    assert "without ASRS_API_KEY" not in keyed.log.read_text()
+    local = Server(tmp_path / "local.log")
+    assert local.stop() == 0
+    assert "without ASRS_API_KEY" not in local.log.read_text()

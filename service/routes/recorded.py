@@ -38,7 +38,6 @@ LARGE_BODY = 64 * 1024
 #: large bodies validated at once (each may take a second and hundreds of megabytes)
 LARGE_BODY_SLOTS = 2
 
-_TRUE, _FALSE = ("true", "1", "yes"), ("false", "0", "no")
 REQUEST_ID_DOC = (
     "Your own id for this request (correlation id), e.g. `wms-order-4711`: 1 to 128 letters, "
     "digits and `._:/+=@-`. It is echoed in the response's `X-Request-Id`, logged, and kept "
@@ -64,9 +63,9 @@ def is_json(content_type: str | None) -> bool:
 def wants_record(request: Request) -> bool:
     """What ``X-Record`` asks (true when absent); 422 naming the header otherwise."""
     value = request.headers.get("x-record")
-    if value is None or value.strip().lower() in _TRUE:
+    if value is None or value == "true":
         return True
-    if value.strip().lower() in _FALSE:
+    if value == "false":
         return False
     raise RequestInvalid(
         validation_detail(

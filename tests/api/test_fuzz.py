@@ -2,7 +2,8 @@
 
 schemathesis generates bodies from the schema itself (positive cases) and bodies that break it
 (negative cases: wrong types, out-of-range numbers, missing fields); every response must be
-below 500 and conform to the documented responses.
+below 500, have a status the operation documents, and conform to the documented responses
+(schema and content type).
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import (
+    content_type_conformance,
     negative_data_rejection,
     not_a_server_error,
     response_schema_conformance,
+    status_code_conformance,
 )
 
 from service.app import create_app
@@ -34,5 +37,11 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", _app)
 @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
 def test_no_server_errors(case):
     case.call_and_validate(
-        checks=[not_a_server_error, response_schema_conformance, negative_data_rejection]
+        checks=[
+            not_a_server_error,
+            status_code_conformance,
+            content_type_conformance,
+            response_schema_conformance,
+            negative_data_rejection,
+        ]
     )

@@ -2,14 +2,24 @@
 # package from pyproject.toml, non-editable here); the service runs as a non-root user on
 # 0.0.0.0:8000, as `make serve` does: python -m service.serve, ASRS_WORKERS uvicorn workers and
 # ASRS_RENDER_WORKERS render workers on one store (SQLite in the recordings volume by default;
-# ASRS_DATABASE_URL=postgresql://... for several replicas). The GJK kernels are compiled once at
-# build time into NUMBA_CACHE_DIR (in the image, not in /tmp, which a read-only or tmpfs /tmp
-# would hide), so a container is ready in seconds instead of compiling at its first start.
-FROM python:3.11-slim
+# ASRS_DATABASE_URL=postgresql://... for several replicas).
+#
+# - The base is pinned to a patch release (pin its digest too where your registry allows).
+# - The GJK kernels are compiled once at build time into NUMBA_CACHE_DIR, in the image (not
+#   /tmp, which a read-only or tmpfs /tmp would hide), so a container is ready in seconds.
+# - The rerun viewer binary (rerun_cli, ~280 MB of the wheel) is removed once it has written
+#   the service user's `rerun analytics disable`: the service draws with the SDK's library
+#   and never starts a viewer (open recordings with your own `rerun`).
+# - Stop: SIGTERM to PID 1 or to the whole group; the requests in flight get
+#   ASRS_SHUTDOWN_TIMEOUT_SECONDS (3), the render workers at most 5 s for their batch, within
+#   `docker stop`'s default 10 s grace. Rows not drawn yet stay in the store for the next start.
+# tests/test_dockerfile.py runs these steps in a clean venv from a source copy.
+FROM python:3.11.11-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
     ASRS_RECORDINGS_DIR=/data/recordings \
     NUMBA_CACHE_DIR=/app/.numba-cache \
     HOST=0.0.0.0 \
@@ -20,17 +30,17 @@ COPY pyproject.toml README.md ./
 COPY core ./core
 COPY schemas ./schemas
 COPY service ./service
-RUN python -m pip install --upgrade pip && python -m pip install . \
-    && rerun analytics disable \
-    && python -c "from core.geometry import warmup; warmup()" \
-    && useradd --create-home --uid 10001 asrs \
+RUN useradd --create-home --uid 10001 asrs \
+    && python -m pip install . \
+    && HOME=/home/asrs rerun analytics disable \
+    && rm "$(python -c 'import pathlib, rerun_cli; print(pathlib.Path(rerun_cli.__file__).parent / "rerun")')" \
+    && python -c "from core.geometry.warmup import warmup; warmup()" \
     && mkdir -p /data/recordings \
-    && chown -R asrs:asrs /data /app/.numba-cache
+    && chown -R asrs:asrs /data /app/.numba-cache /home/asrs
 
 USER asrs
-RUN rerun analytics disable
 VOLUME ["/data/recordings"]
 EXPOSE 8000
 HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
-    CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=2).status == 200 else 1)"
+    CMD ["python", "-c", "import os, sys, urllib.request as u; sys.exit(0 if u.urlopen(f\"http://127.0.0.1:{os.environ.get('PORT', '8000')}/ready\", timeout=2).status == 200 else 1)"]
 CMD ["python", "-m", "service.serve"]

@@ -58,10 +58,11 @@ class Settings(BaseSettings):
         description="Connections and requests in flight per uvicorn worker; past it: 503.",
     )
     shutdown_timeout_seconds: float = Field(
-        5.0,
+        3.0,
         gt=0,
         le=600,
-        description="[s] a stop waits this long for the requests in flight, then closes them.",
+        description="[s] a stop waits this long for the requests in flight, then closes them "
+        "(with the render workers' 5 s at most, within docker stop's 10 s grace).",
     )
     warehouse_file: Path | None = Field(
         None, description="JSON warehouse model replacing the built-in demo warehouse."

@@ -55,6 +55,9 @@ MAX_ERRORS = 20
 MAX_TEXT = 200
 MAX_NAME = 64
 
+#: context pydantic adds that names its internals (a model's class name), not the client's input
+_INTERNAL_CTX = frozenset({"class_name"})
+
 _HTTP_TYPES = {
     400: "bad_request",
     401: "unauthorized",
@@ -171,9 +174,10 @@ def _entry(err: dict[str, Any], model: type[BaseModel] | None) -> dict[str, Any]
         entry["input"] = encodable(err["input"])
     else:
         entry["msg"] = f"{field}: {msg}"
-    hint = hint_for(kind, err.get("loc", ()), model)
+    hint = hint_for(kind, err.get("loc", ()), model, ctx)
     if hint:
         entry["msg"] += f"; {hint}"
+    ctx = {k: v for k, v in ctx.items() if k not in _INTERNAL_CTX}
     if ctx:
         entry["ctx"] = {
             text(str(k), MAX_NAME): encodable(v if not isinstance(v, Exception) else str(v))
@@ -192,15 +196,17 @@ def validation_detail(
     more than it reports); ``model`` is the request model, for the hints.
     """
     total = len(errors) if total is None else total
-    cleaned = clean_errors(errors[: 4 * MAX_ERRORS], model)
+    examined = errors[: 4 * MAX_ERRORS]
+    cleaned = clean_errors(examined, model)
     out = [_entry(err, model) for err in cleaned[:MAX_ERRORS]]
-    shown = sum(e.get("_merged", 1) for e in cleaned[:MAX_ERRORS])
-    if total > shown:
+    # entries not shown, and errors not even examined (a union's other branches are not more)
+    more = len(cleaned) - len(out) + total - len(examined)
+    if more > 0:
         out.append(
             {
                 "type": "too_many_errors",
                 "loc": ["body"],
-                "msg": f"and {total - shown} more errors (the first {shown} of {total} are shown)",
+                "msg": f"and {more} more errors, not shown ({MAX_ERRORS} at most are)",
             }
         )
     return out
@@ -263,7 +269,8 @@ def _route_exists(request: Request, path: str) -> bool:
 
 
 def _http_message(request: Request, exc: StarletteHTTPException) -> str:
-    path, method = text(request.url.path, MAX_NAME), request.scope.get("method", "GET")
+    path = text(request.url.path, MAX_NAME)
+    method = request.scope.get("state", {}).get("method") or request.scope.get("method", "GET")
     if exc.status_code == 404 and exc.detail == "Not Found":
         other = path.rstrip("/") if path.endswith("/") else path + "/"
         if other and other != path and _route_exists(request, other):

@@ -5,14 +5,15 @@ pydantic names the branches of a union in ``loc`` by their types (``constrained-
 (``loc`` is then the client's path to the field), keeps the branch that got furthest (a list
 with one bad item is reported at that item, not also as "not a number"), and merges what the
 branches say about one place into one entry. :func:`hint_for` recognises common mistakes: an
-unknown field close to a known one ("did you mean"), a quaternion given as three angles, 2D
-vertices on a ``convex`` shape.
+unknown field or a ``kind`` close to a known one ("did you mean"), a quaternion given as three
+angles, 2D vertices on a ``convex`` shape (3D on a ``polygon``).
 """
 
 from __future__ import annotations
 
 import difflib
 import functools
+import re
 from typing import Any
 
 from pydantic import BaseModel
@@ -55,7 +56,7 @@ def is_label(segment: Any, model: type[BaseModel] | None = None) -> bool:
 
 def clean_errors(errors: list[dict[str, Any]], model: type[BaseModel] | None = None) -> list[dict]:
     """The errors with the type labels out of ``loc``, one entry per place (see the module
-    docstring); a merged entry counts the errors it stands for in ``_merged``."""
+    docstring)."""
     parsed = []
     furthest: dict[tuple, int] = {}
     for err in errors:
@@ -72,20 +73,25 @@ def clean_errors(errors: list[dict[str, Any]], model: type[BaseModel] | None = N
         clean = tuple(seg for seg in loc if not is_label(seg, model))
         same = merged.get(clean)
         if same is None:
-            merged[clean] = {**err, "loc": clean, "_raw_loc": loc, "_merged": 1}
+            merged[clean] = {**err, "loc": clean}
             continue
         more = str(err.get("msg", ""))
         more = more[len("Input should be ") :] if more.startswith("Input should be ") else more
         if more and more not in same["msg"]:
             same["msg"] = f"{same['msg']}, or {more}"
-        same["_merged"] += 1
         same.pop("ctx", None)
     return list(merged.values())
 
 
-def hint_for(kind: str, loc: tuple | list, model: type[BaseModel] | None) -> str | None:
+def hint_for(
+    kind: str, loc: tuple | list, model: type[BaseModel] | None, ctx: dict | None = None
+) -> str | None:
     """The fix for a recognised mistake at ``loc`` (pydantic's, labels included), or None."""
     names = [seg for seg in loc if isinstance(seg, str)]
+    if kind == "union_tag_invalid" and ctx:
+        expected = re.findall(r"'([^']*)'", str(ctx.get("expected_tags", "")))
+        close = _close_names(str(ctx.get("tag", "")), expected)
+        return f"did you mean {_listed(close)}?" if close else None
     if "quat_xyzw" in names and kind in ("missing", "too_short", "too_long"):
         return _QUATERNION
     if "convex" in names and "vertices" in names and kind == "missing":
@@ -96,10 +102,13 @@ def hint_for(kind: str, loc: tuple | list, model: type[BaseModel] | None) -> str
         path = [seg for seg in loc[1:-1] if not is_label(seg, model)] if loc[0] == "body" else []
         close = _close_names(str(loc[-1]), _fields_at(model, path))
         if close:
-            quoted = [f"'{c}'" for c in close]
-            listed = quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " or " + quoted[-1]
-            return f"did you mean {listed}?"
+            return f"did you mean {_listed(close)}?"
     return None
+
+
+def _listed(names: list[str]) -> str:
+    quoted = [f"'{n}'" for n in names]
+    return quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " or " + quoted[-1]
 
 
 def _close_names(name: str, candidates: list[str]) -> list[str]:

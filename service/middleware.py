@@ -89,7 +89,7 @@ class RequestContext:
         state = scope.setdefault("state", {})
         state["request_id"], state["correlation_id"] = rid, correlation
         echo = (correlation or rid).encode()
-        method = scope["method"]
+        method = state["method"] = scope["method"]  # as sent (HEAD is served as GET below)
         head = method == "HEAD"
         if head:
             scope = {**scope, "method": "GET"}

@@ -276,7 +276,7 @@ def test_headers_over_the_limit_are_431_and_the_flood_is_cut_short(server):
 
 
 def test_headers_trickled_slowly_are_408_within_the_header_timeout(server):
-    with server.connect(0.2) as s:
+    with HealthWatch(server), server.connect(0.2) as s:
         started = time.monotonic()
         s.sendall(b"GET /health HTTP/1.1\r\nHost: test\r\n")
         reply = None
@@ -292,12 +292,12 @@ def test_headers_trickled_slowly_are_408_within_the_header_timeout(server):
 
 
 def test_a_connection_that_sends_nothing_is_closed_within_the_header_timeout(server):
-    with server.connect(HEADER_TIMEOUT + GRACE) as s:
+    with HealthWatch(server), server.connect(HEADER_TIMEOUT + GRACE) as s:
         assert read_reply(s) == b""  # closed, nothing to answer
 
 
 def test_a_body_sent_too_slowly_is_408_within_the_body_timeout(server):
-    with server.connect(BODY_TIMEOUT + GRACE) as s:
+    with HealthWatch(server), server.connect(BODY_TIMEOUT + GRACE) as s:
         s.sendall(
             b"POST /plan HTTP/1.1\r\nHost: test\r\ncontent-type: application/json\r\n"
             b'content-length: 100\r\n\r\n{"current_'

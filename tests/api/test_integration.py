@@ -6,6 +6,7 @@ recording."""
 from __future__ import annotations
 
 import importlib
+import json
 import re
 import subprocess
 import sys
@@ -224,8 +225,8 @@ def test_a_generated_client_calls_a_real_server(keyed, generated):
     assert {item.id for item in found.items} == set(ids)
     fetch = importlib.import_module("asrs_motion_client.api.recordings.get_recording")
     r = fetch.sync_detailed(ids[0], client=client)
-    direct = httpx.get(f"{keyed.base}/recordings/{ids[0]}", headers=AUTH, timeout=30)
-    assert r.status_code == 200 and r.content == direct.content and len(r.content) > 0
+    assert r.status_code == 200 and r.headers["content-type"] == "application/octet-stream"
+    assert r.content[:4] == b"RRF2"  # an .rrd (drawings are not byte-deterministic)
     ready = importlib.import_module("asrs_motion_client.api.operations.ready")
     assert ready.sync(client=generated.Client(base_url=keyed.base)).ready in (True, False)
     warehouse = importlib.import_module("asrs_motion_client.api.warehouse.get_warehouse")
@@ -255,6 +256,9 @@ def test_errors_tell_the_fix(keyed, api):
     sphere = {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0, 0]}
     e = first(api.post("/distance", json={"a": {**sphere, "quat_xyzw": [0, 0, 1.57]}, "b": sphere}))
     assert e["loc"][:3] == ["body", "a", "quat_xyzw"] and "not Euler angles" in e["msg"]
+    typo = {**sphere, "shape": {"kind": "spher", "radius": 0.5}}
+    e = first(api.post("/distance", json={"a": typo, "b": sphere}))
+    assert e["loc"] == ["body", "a", "shape"] and "did you mean 'sphere'?" in e["msg"]
     flat = {"shape": {"kind": "convex", "vertices": [[0, 0], [1, 0], [0, 1]]}, "position": [3, 0]}
     e = first(api.post("/distance", json={"a": sphere, "b": flat}))
     assert "use kind 'polygon'" in e["msg"]
@@ -262,6 +266,8 @@ def test_errors_tell_the_fix(keyed, api):
     assert e["loc"] == ["body", "max_velocity"] and "fast" in e["msg"]
     e = first(api.get("/plan"), 405)
     assert "use POST" in e["msg"]
+    e = first(api.post("/plan", content=b"[1, 2]", headers={"content-type": "application/json"}))
+    assert e["loc"] == ["body"] and "PlanRequest" not in json.dumps(e)
     with keyed.connect() as s:  # no redirect, and a body that says where to go
         s.sendall(b"POST /plan/ HTTP/1.1\r\nHost: t\r\nAuthorization: Bearer " + KEY.encode()
                   + b"\r\ncontent-length: 2\r\n\r\n{}")  # fmt: skip

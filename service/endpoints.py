@@ -6,6 +6,8 @@ renderer (which drawing a recording gets) all read this table (SPEC §13). ``com
 function of the validated request and the configured warehouse; ``inline`` says whether it is
 cheap enough for the event loop. ``render`` names the drawing as ``module:function`` so that a
 server imports Rerun only when it draws (``service.recording.render`` resolves it).
+``summary`` and ``examples`` are the operation's in OpenAPI (its id is the name, ``-`` as
+``_``: ``cycle_time``).
 """
 
 from __future__ import annotations
@@ -66,15 +68,14 @@ def _adapter(model: Any) -> TypeAdapter[Any]:
 
 
 def _examples(request: type[BaseModel], *named: tuple[str, str], **extra: dict) -> dict:
-    """The request model's own examples (its ``json_schema_extra``, one copy of each) under
-    names and summaries, in order, then ``extra`` ones given as {"summary", "value"}."""
+    """The request model's own examples (its ``json_schema_extra``: one copy of each), under
+    the names and summaries given, in order (one added to the model later gets a plain name),
+    then ``extra`` ones given as {"summary", "value"}."""
     values = request.model_config.get("json_schema_extra", {}).get("examples", [])  # type: ignore[union-attr]
-    if len(values) != len(named):
-        raise ValueError(f"{request.__name__} has {len(values)} examples, {len(named)} named")
-    out = {
-        key: {"summary": summary, "value": value}
-        for (key, summary), value in zip(named, values, strict=True)
-    }
+    out = {}
+    for i, value in enumerate(values):
+        key, summary = named[i] if i < len(named) else (f"example_{i + 1}", f"Example {i + 1}")
+        out[key] = {"summary": summary, "value": value}
     return out | extra
 
 

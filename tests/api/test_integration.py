@@ -153,7 +153,7 @@ def test_openapi_shows_every_example_names_operations_and_declares_every_status(
     }
     assert examples == {f"/{e.name}": set(e.examples) for e in ENDPOINTS.values()}
     assert "warehouse" in examples["/cycle-time"] and "slide" in examples["/simulate"]
-    assert len(examples["/plan"]) == 4
+    assert len(examples["/plan"]) >= 4
     ids = {op["operationId"] for item in spec["paths"].values() for op in item.values()}
     assert ids == {
         "plan", "cycle_time", "distance", "simulate", "get_recording", "list_recordings",

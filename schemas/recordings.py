@@ -16,6 +16,9 @@ class RecordingInfo(ResponseModel):
 
     id: str = Field(description="recording id = request id (32 hex digits)")
     endpoint: str = Field(description="the endpoint that was called, e.g. 'plan'")
+    correlation_id: str | None = Field(
+        default=None, description="the client's own id of the request (its X-Request-Id)"
+    )
     created: str = Field(description="when the request was answered, ISO 8601 UTC")
     size: int | None = Field(description="[bytes] size of the .rrd; null until kept")
     status: RecordingStatus = Field(

@@ -111,7 +111,8 @@ async def login(request: Request) -> Response:
     """Take the key from the form; on success set it as an HttpOnly cookie and go to /ui."""
     form = urllib.parse.parse_qs((await request.body()).decode("utf-8", "replace"))
     given = (form.get("key") or [""])[0].strip()
-    key = request.app.state.settings.api_key
+    secret = request.app.state.settings.api_key
+    key = secret.get_secret_value() if secret is not None else ""
     if not key or not hmac.compare_digest(given.encode(), key.encode()):
         response = _login("That key is not this service's.")
         response.status_code = 401

@@ -66,7 +66,7 @@ def colours(png: Path, box: tuple[int, int, int, int]) -> int:
     from PIL import Image
 
     with Image.open(io.BytesIO(png.read_bytes())) as image:
-        return len(set(image.convert("RGB").crop(box).getdata()))
+        return len(image.convert("RGB").crop(box).getcolors(1 << 24))
 
 
 @pytest.mark.slow

@@ -110,13 +110,42 @@ def view_coordinates_z_up() -> Components:
     return {b.component_descriptor(): b.as_arrow_array() for b in batches}
 
 
-def series_lines(names: Sequence[str], line_colors: Sequence[Color], widths=None) -> Components:
+def series_lines(
+    names: Sequence[str], line_colors: Sequence[Color], widths=None, *, aggregate: bool = True
+) -> Components:
+    """``rr.SeriesLines``; ``aggregate=False`` (policy ``Off``) keeps every point of a line
+    whose points share a time (a vertical line: the default policy averages them)."""
     return _components(
         rr.SeriesLines,
         names=strings(names),
         colors=colors(line_colors),
         widths=None if widths is None else floats(widths),
+        aggregation_policy=None if aggregate else pa.array([_AGGREGATION_OFF], type=pa.uint8()),
     )
+
+
+#: ``rr.components.AggregationPolicy.Off`` as Rerun stores it (uint8).
+_AGGREGATION_OFF = 1
+#: ``rr.components.MarkerShape`` values by name, as Rerun stores them (uint8).
+MARKERS = {"circle": 1, "diamond": 2, "square": 3, "cross": 4, "plus": 5, "up": 6, "down": 7}
+
+
+def series_points(
+    names: Sequence[str], point_colors: Sequence[Color], marker: str, size: float
+) -> Components:
+    """``rr.SeriesPoints``: one marker shape and size [ui points] for every series."""
+    return _components(
+        rr.SeriesPoints,
+        names=strings(names),
+        colors=colors(point_colors),
+        markers=pa.array([MARKERS[marker]] * len(names), type=pa.uint8()),
+        marker_sizes=floats([size] * len(names)),
+    )
+
+
+def state_configuration(values: Sequence[str], state_colors: Sequence[Color]) -> Components:
+    """``rr.StateConfiguration``: the colour of each state value of a state timeline lane."""
+    return _components(rr.StateConfiguration, values=strings(values), colors=colors(state_colors))
 
 
 def points3d(
@@ -278,6 +307,11 @@ def box_centers_column(centers: np.ndarray) -> Components:
 def translation_column(translations: np.ndarray) -> Components:
     """One ``Transform3D`` translation per sample, shape (k, 3)."""
     return _components(rr.Transform3D, translation=_per_row(vec3(translations), len(translations)))
+
+
+def state_change_column(states: Sequence[str]) -> Components:
+    """One ``StateChange`` per sample: the lane is in ``states[k]`` from sample ``k`` on."""
+    return _components(rr.StateChange, state=_per_row(strings(states), len(states)))
 
 
 def text_log_column(texts: Sequence[str]) -> Components:

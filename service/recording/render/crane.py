@@ -1,9 +1,19 @@
 """The warehouse of a crane ``/plan`` (SPEC §8, Fig 14): the rack, and the crane moving in it.
 
-``/warehouse/rack`` holds the uprights and beams (static boxes), ``/warehouse/crane/<part>``
-each crane part (mast, carriage, fork, camera) as a box with one translation per instant on
-``t``. The warehouse is the service's configured one (``RenderContext.warehouse``): its
-structure and its direct kinematics (``Warehouse.crane_parts``) are core's.
+``/warehouse/rack`` holds the uprights and beams (static wire boxes, translucent so that the
+crane in the aisle shows through), ``/warehouse/crane/<part>`` each crane part (mast,
+carriage, fork, camera) as a solid box in its own colour with one translation per instant on
+``t``. The camera is 16 cm wide next to a 13 m mast: ``/warehouse/crane/camera/marker`` is a
+point of fixed on-screen size on it, so that it can be found at any zoom; the 3D view follows
+the carriage (``layouts``). The warehouse is the service's configured one
+(``RenderContext.warehouse``): its structure and its direct kinematics
+(``Warehouse.crane_parts``) are core's.
+
+With ``clearance`` (:func:`draw_clearance`): ``/warehouse/contact/structure`` (the rack part
+of the first contact, solid red, labelled with the part, the structure and the time) and
+``/warehouse/contact/part`` (the crane part where it was at that instant, red wire box); with
+no contact, the same for the closest approach in yellow. On the time axis, a red (or yellow)
+vertical line at that instant in each plot (``/plan/<quantity>/contact``).
 """
 
 from __future__ import annotations
@@ -13,8 +23,12 @@ import functools
 import numpy as np
 
 from core.asrs.warehouse import Warehouse
+from schemas.plan import ClearanceOut
 from service.recording.render import components as c
 from service.recording.render import palette
+from service.recording.render.documents import g
+from service.recording.render.plan_marks import vertical
+from service.recording.render.plan_profile import Curves, Motion
 from service.recording.render.writer import Recording
 
 #: Most instants of a crane animation (a plan may have up to 10^6 samples).
@@ -28,7 +42,7 @@ def draw_crane(rec: Recording, warehouse: Warehouse, t: np.ndarray, position: np
     centres are affine in the axis positions, so four evaluations of the kinematics give them
     at every instant.
     """
-    rack, parts, base, dx, dz, dy = _warehouse(warehouse)
+    rack, parts, base, dx, dz, dy, _ = _warehouse(warehouse)
     rec.static("warehouse/rack", rack)
     k = position.shape[1]
     pick = np.unique(np.linspace(0, k - 1, min(k, CRANE_FRAMES)).round().astype(int))
@@ -37,25 +51,69 @@ def draw_crane(rec: Recording, warehouse: Warehouse, t: np.ndarray, position: np
         rec.static(path, box)
         centers = base[i] + np.outer(x, dx[i]) + np.outer(z, dz[i]) + np.outer(y, dy[i])
         rec.columns(path, t[pick], c.translation_column(centers))
+    rec.static(
+        "warehouse/crane/camera/marker",
+        c.points3d([[0.0, 0.0, 0.0]], radii=[-5.0], point_colors=[palette.CRANE["camera"]]),
+    )
+
+
+def draw_clearance(
+    rec: Recording, warehouse: Warehouse, cl: ClearanceOut, motion: Motion, dense: Curves
+) -> None:
+    """The first contact (or the closest approach) in 3D and on the plots' time axis."""
+    *_, structure = _warehouse(warehouse)
+    contact = cl.first_contact_time is not None
+    when = cl.first_contact_time if contact else cl.time_of_min
+    part = cl.first_contact_part if contact else cl.part
+    touched = cl.first_contact_structure if contact else cl.structure
+    color = palette.CONTACT if contact else palette.SEGMENT
+    text = (
+        f"first contact at {g(when, 4)} s: {part} × {touched}"
+        if contact
+        else f"closest at {g(when, 4)} s: {part} ↔ {touched}, {g(cl.min_distance, 3)} m"
+    )
+    box = structure.get(touched or "")
+    if box is not None:
+        rec.static(
+            "warehouse/contact/structure",
+            c.boxes3d([box.half_extents], centers=[box.center], box_colors=[color], solid=True),
+            c.points3d([np.add(box.center, [0.0, 0.0, box.half_extents[2] + 0.5])],
+                       labels=[text], radii=[0.0], point_colors=[color]),
+        )  # fmt: skip
+    x, z, y = motion.at(np.array([when])).position[:, 0]
+    for p in warehouse.crane_parts(float(x), float(z), float(y)):
+        if p.name == part:
+            rec.static(
+                "warehouse/contact/part",
+                c.boxes3d([p.half_extents], centers=[p.center], box_colors=[color]),
+            )
+    for quantity in ("position", "velocity", "acceleration"):
+        values = getattr(dense, quantity)
+        lo, hi = float(values.min()), float(values.max())
+        if hi == lo:
+            lo, hi = lo - 0.5, hi + 0.5
+        vertical(rec, f"plan/{quantity}/contact", when, lo, hi, text, color)
 
 
 @functools.lru_cache(maxsize=8)
 def _warehouse(warehouse: Warehouse) -> tuple:
     """What a warehouse's recordings share: the rack's boxes, each crane part's path and box,
-    and the parts' centres at rest and per unit of travel, lift and fork [m] (one set per
-    warehouse: the structure is ~200 parts built in Python)."""
+    the parts' centres at rest and per unit of travel, lift and fork [m], and the structure by
+    name (one set per warehouse: the structure is ~200 parts built in Python)."""
     structure = warehouse.structure()
     rack = c.boxes3d(
         [p.half_extents for p in structure],
         centers=[p.center for p in structure],
-        box_colors=[palette.RACK],
+        box_colors=[palette.RACK_TRANSLUCENT],
     )
     rest = warehouse.crane_parts(0.0, 0.0, 0.0)
     parts = [
         (
             f"warehouse/crane/{p.name}",
             c.boxes3d(
-                [p.half_extents], box_colors=[palette.CRANE.get(p.name, palette.CRANE_OTHER)]
+                [p.half_extents],
+                box_colors=[palette.CRANE.get(p.name, palette.CRANE_OTHER)],
+                solid=True,
             ),
         )
         for p in rest
@@ -64,4 +122,4 @@ def _warehouse(warehouse: Warehouse) -> tuple:
     dx = np.array([p.center for p in warehouse.crane_parts(1.0, 0.0, 0.0)]) - base
     dz = np.array([p.center for p in warehouse.crane_parts(0.0, 1.0, 0.0)]) - base
     dy = np.array([p.center for p in warehouse.crane_parts(0.0, 0.0, 1.0)]) - base
-    return rack, parts, base, dx, dz, dy
+    return rack, parts, base, dx, dz, dy, {p.name: p for p in structure}

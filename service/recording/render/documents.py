@@ -55,11 +55,13 @@ def log_documents(rec: Recording, job: Any) -> None:
 
 
 def log_summary(
-    rec: Recording, title: str, rows: Sequence[tuple[str, str]], extra: str = ""
+    rec: Recording, title: str, rows: Sequence[tuple[str, str]], extra: str = "", level: int = 3
 ) -> None:
-    """``/summary``: a table of ``(quantity, value)`` rows, then ``extra`` (Markdown)."""
+    """``/summary``: a heading, a table of ``(quantity, value)`` rows, then ``extra``
+    (Markdown). The heading is level 3 by default: the viewer's level 1 takes a sixth of a
+    small panel, and the Summary should fit its panel without scrolling."""
     table = "| quantity | value |\n|---|---|\n" + "".join(f"| {k} | {v} |\n" for k, v in rows)
-    rec.static("summary", c.text_document(f"# {title}\n\n{table}\n{extra}"))
+    rec.static("summary", c.text_document(f"{'#' * level} {title}\n\n{table}\n{extra}"))
 
 
 def log_error(rec: Recording, error: str) -> None:

@@ -13,6 +13,7 @@ the app's one blueprint, which they are).
 
 from __future__ import annotations
 
+import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +29,13 @@ CRANE_AXES = ["travel", "lift", "fork"]
 #: The documents-only layout: an endpoint without a drawing, or whose drawing failed.
 DOCUMENTS = "documents"
 PLAN_QUANTITIES = {"position": "m", "velocity": "m/s", "acceleration": "m/s²"}
+JERK_UNIT = "m/s³"
+
+
+def plan_quantities(jerk: bool) -> dict[str, str]:
+    """The plotted quantities of a /plan and their units (jerk with ``max_jerk``)."""
+    return {**PLAN_QUANTITIES, "jerk": JERK_UNIT} if jerk else PLAN_QUANTITIES
+
 
 #: The blueprint and selection panels start collapsed: the views get the room.
 _PANELS = (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))
@@ -44,17 +52,20 @@ def key(endpoint: str, response: Any) -> str:
     if endpoint == "cycle-time":
         return "cycle-time+jobs" if response.jobs else "cycle-time"
     if endpoint == "plan":
-        name = "plan"
-        if response.alternatives:
-            name += "+family"
+        where = ""
         if response.axes == CRANE_AXES:
-            name += "+crane"
-        elif 2 <= len(response.n) <= 3:
-            name += "+space"
-        return name
+            where = "crane"
+        elif 2 <= len(response.axis_durations) <= 3:
+            where = "space"
+        return _plan_key(response.samples.jerk is not None, bool(response.alternatives), where)
     if endpoint in ("distance", "simulate"):
         return endpoint
     return DOCUMENTS
+
+
+def _plan_key(jerk: bool, family: bool, where: str) -> str:
+    """``plan[+jerk][+family][+space|+crane]``: the plots of a /plan and the views beside them."""
+    return "plan" + "+jerk" * jerk + "+family" * family + (f"+{where}" if where else "")
 
 
 def names() -> tuple[str, ...]:
@@ -108,16 +119,27 @@ def _cycle_time(jobs: bool) -> rrb.Blueprint:
     )
 
 
-def _plan(family: bool, space: bool, crane: bool = False) -> rrb.Blueprint:
+def _plan(jerk: bool, family: bool, where: str) -> rrb.Blueprint:
+    """Left: one plot per quantity and the phase lanes; right: the documents, then the crane,
+    the family and the axis space. The Summary gets the largest share on the right: it holds
+    the per-axis table without scrolling."""
     right: list[Any] = [_documents()]
-    if crane:
+    shares = [6.0]
+    if where == "crane":
         right.append(
             rrb.Spatial3DView(
                 origin="/warehouse",
-                name="Crane in the rack (play t)",
+                name="Crane (play t): mast yellow, carriage orange, fork red, camera cyan",
                 line_grid=rrb.LineGrid3D(visible=False),
+                eye_controls=rrb.EyeControls3D(
+                    position=[-9.0, -11.0, 7.0],
+                    look_target=[0.0, 0.0, 3.0],
+                    eye_up=[0, 0, 1],
+                    tracking_entity="/warehouse/crane/carriage",
+                ),
             )
         )
+        shares.append(6.0)
     if family:
         right.append(
             rrb.Tabs(
@@ -127,7 +149,8 @@ def _plan(family: bool, space: bool, crane: bool = False) -> rrb.Blueprint:
                 )
             )
         )
-    if space:
+        shares.append(4.0)
+    if where == "space":
         right.append(
             rrb.Spatial3DView(
                 origin="/",
@@ -139,21 +162,22 @@ def _plan(family: bool, space: bool, crane: bool = False) -> rrb.Blueprint:
                 line_grid=rrb.LineGrid3D(visible=False),
             )
         )
+        shares.append(3.0)
+    plots: list[Any] = [
+        rrb.TimeSeriesView(origin=f"/plan/{q}", name=f"{q.capitalize()} [{u}]", axis_x=_WHOLE_TIME)
+        for q, u in plan_quantities(jerk).items()
+    ]
+    plots.append(
+        rrb.StateTimelineView(origin="/phases", name="Phases per axis", time_view=_WHOLE_TIME)
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(
-                *(
-                    rrb.TimeSeriesView(
-                        origin=f"/plan/{q}", name=f"{q.capitalize()} [{u}]", axis_x=_WHOLE_TIME
-                    )
-                    for q, u in PLAN_QUANTITIES.items()
-                )
-            ),
-            rrb.Vertical(*right),
+            rrb.Vertical(*plots, row_shares=[3.0] * (len(plots) - 1) + [1.0 + 0.4 * 3]),
+            rrb.Vertical(*right, row_shares=shares),
             column_shares=[3, 2],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
 
 
@@ -188,12 +212,13 @@ def _documents_only() -> rrb.Blueprint:
 _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "cycle-time": lambda: _cycle_time(jobs=False),
     "cycle-time+jobs": lambda: _cycle_time(jobs=True),
-    "plan": lambda: _plan(family=False, space=False),
-    "plan+family": lambda: _plan(family=True, space=False),
-    "plan+space": lambda: _plan(family=False, space=True),
-    "plan+family+space": lambda: _plan(family=True, space=True),
-    "plan+crane": lambda: _plan(family=False, space=False, crane=True),
-    "plan+family+crane": lambda: _plan(family=True, space=False, crane=True),
+    **{
+        _plan_key(jerk, family, where): functools.partial(_plan, jerk, family, where)
+        for jerk in (False, True)
+        for family in (False, True)
+        for where in ("", "space", "crane")
+        if not (jerk and family)  # compare_n is the n-period family's, max_jerk is not
+    },
     "distance": _distance,
     "simulate": _simulate,
     DOCUMENTS: _documents_only,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 A = (66, 133, 244)  # /distance body a, /simulate's moving body
 B = (251, 140, 0)  # /distance body b, the nearest obstacle, pushed obstacles where they ended
 OBSTACLE = (150, 150, 150)
@@ -18,8 +20,9 @@ FEM = (230, 60, 150)
 RACK_FACE = (70, 74, 86, 255)
 RACK_EDGE = (90, 90, 100)
 RACK = (110, 120, 140)  # the warehouse's uprights and beams
-CRANE = {"mast": (200, 200, 60), "carriage": (230, 140, 40), "fork": (230, 70, 70),
-         "camera": (80, 200, 255)}  # fmt: skip
+RACK_TRANSLUCENT = (110, 120, 140, 110)  # the same, letting the crane in the aisle show
+CRANE = {"mast": (225, 205, 40), "carriage": (245, 130, 20), "fork": (225, 50, 90),
+         "camera": (40, 220, 255)}  # fmt: skip
 CRANE_OTHER = (200, 200, 200)
 
 _AXES = (
@@ -37,3 +40,29 @@ def ramp(j: int, count: int) -> tuple[int, int, int]:
     """Blue (first) to yellow (last): the compare_n family in the order asked."""
     f = j / max(count - 1, 1)
     return (int(40 + 215 * f), int(90 + 130 * f), int(230 - 200 * f))
+
+
+def dim(color: tuple[int, int, int]) -> tuple[int, int, int, int]:
+    """``color`` at 45 % opacity: a limit that does not bind."""
+    return (*color[:3], 115)
+
+
+def shade(i: int, j: int, count: int) -> tuple[int, int, int]:
+    """Axis ``i``'s colour for member ``j`` of ``count`` (the compare_n family of several
+    axes): from dark (first) to light (last), so that every (axis, n) has its own colour."""
+    f = j / max(count - 1, 1)
+    base = np.asarray(axis(i), dtype=np.float64)
+    dark, light = 0.45 * base, base + 0.65 * (255.0 - base)
+    r, g, b = np.rint(dark + f * (light - dark)).astype(int)
+    return (int(r), int(g), int(b))
+
+
+#: Phase kinds (``core.motion.profile.PHASE_KINDS``) in the /plan phase lanes, and "arrived".
+PHASES = {
+    "accelerate": (67, 160, 71), "cruise": (120, 144, 156), "decelerate": (229, 57, 53),
+    "jerk": (171, 71, 188), "brake": (255, 143, 0), "arrived": (55, 60, 70),
+}  # fmt: skip
+
+
+def phase(kind: str) -> tuple[int, int, int]:
+    return PHASES.get(kind, CRANE_OTHER)

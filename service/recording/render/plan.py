@@ -1,9 +1,24 @@
-"""``/plan``: the n-period trajectory per axis, the ``compare_n`` family, the path in axis space.
+"""``/plan``: the trajectory per axis, its limits and phases, the family, the path in axis space.
 
-Entities: ``/plan/{position,velocity,acceleration}`` (one series per axis on ``t``, exactly the
-response's samples), ``/family/<quantity>`` (series ``k`` is alternative ``k // shown``, axis
-``k % shown``), ``/space`` (2 or 3 axes: the path, its ends and a point moving along it), and
-for the crane's axes the warehouse (:mod:`.crane`) instead of the axis space.
+Entities, for each quantity ``q`` of position, velocity, acceleration (and jerk with
+``max_jerk``), in the plot of ``/plan/q``:
+
+- ``/plan/q/curve``: the planned profile on a dense grid (:mod:`.plan_profile`), one line
+  per axis (the entities sort before the marks: the legend lists the axes first);
+  ``/plan/q/samples``: the response's samples as points on it (exactly its values; at most
+  :data:`MAX_MARKED` of them, evenly picked, beyond that), named as the curve (the legend
+  lists them once);
+- ``/plan/q/limits``: the limits as dashed lines (:mod:`.plan_marks`);
+- ``/plan/position/waypoints`` and ``/plan/velocity/waypoints``: each waypoint (diamonds) at
+  its time, at its position and at the velocity chosen there; ``/plan/position/overshoot``:
+  the extreme of an axis that overshoots (triangles);
+- ``/plan/q/contact``: a crane move's first contact with the rack, a red vertical line.
+
+``/phases/<axis>``: the phase lanes. ``/family/q`` (series ``k`` is member ``k // shown``,
+axis ``k % shown``, each in its own colour), ``/space`` (2 or 3 axes: the path, its ends, the
+waypoints and a point moving along it), and for the crane's axes the warehouse
+(:mod:`.crane`) instead of the axis space. The curves and the animations use the dense grid,
+so a plan asked with 5 samples moves as smoothly as one with 101.
 """
 
 from __future__ import annotations
@@ -13,53 +28,125 @@ from typing import Any
 import numpy as np
 
 from core.motion import trapezoid
-from schemas.plan import PlanResponse
+from schemas.plan import PlanRequest, PlanResponse
 from service.recording.render import components as c
 from service.recording.render import crane, palette
-from service.recording.render.documents import g, log_summary
-from service.recording.render.layouts import CRANE_AXES, PLAN_QUANTITIES
+from service.recording.render import plan_marks as marks
+from service.recording.render.documents import g
+from service.recording.render.layouts import CRANE_AXES, plan_quantities
+from service.recording.render.plan_profile import Curves, Motion
+from service.recording.render.plan_summary import log_plan_summary
 from service.recording.render.writer import Recording
 
 #: Points of one curve of the compare_n family.
 FAMILY_SAMPLES = 201
 #: Axes shown in the compare_n family (the rest are in the response document).
 FAMILY_AXES = 3
+#: Most samples marked as points on the curves (more would be a solid band).
+MAX_MARKED = 2000
 
 
 def draw(rec: Recording, job: Any, ctx: Any) -> None:
-    """Position, velocity and acceleration per axis on ``t``; the family; the axis space."""
+    """The curves with their marks, the phase lanes, the family, the axis space or crane."""
     plan: PlanResponse = job.response
-    t = np.asarray(plan.samples.time, dtype=np.float64)
-    m = len(plan.n)
+    request: PlanRequest = job.request
+    m = len(plan.axis_durations)
     labels = plan.axes if plan.axes and len(plan.axes) == m else [f"axis {i}" for i in range(m)]
-    colors = [palette.axis(i) for i in range(m)]
-    position = np.asarray(plan.samples.position, dtype=np.float64).reshape(m, -1)
-    # One entity per quantity, one scalar per axis in each row: a single chunk per plot.
-    for quantity, unit in PLAN_QUANTITIES.items():
-        values = position if quantity == "position" else getattr(plan.samples, quantity)
-        path = f"plan/{quantity}"
-        rec.static(path, c.series_lines([f"{x} [{unit}]" for x in labels], colors, [2.0] * m))
-        rec.columns(
-            path, t, c.scalars_column(np.asarray(values, dtype=np.float64).reshape(m, -1).T)
-        )
+    motion = Motion(plan, request)
+    dense = motion.dense()
+    lim = marks.limits(plan, request, ctx.warehouse)
+    bound = marks.binding(plan, lim)
+    marked = _curves(rec, plan, dense, labels)
+    for quantity in plan_quantities(motion.jerk_limited):
+        marks.log_limits(rec, quantity, lim, bound, labels, motion.end)
+    _waypoints(rec, plan)
+    _overshoot(rec, plan, motion)
+    marks.log_phases(rec, plan, motion, bound, labels)
     if plan.alternatives:
         _family(rec, plan)
     if plan.axes == CRANE_AXES:
-        crane.draw_crane(rec, ctx.warehouse, t, position)
+        crane.draw_crane(rec, ctx.warehouse, dense.time, dense.position)
+        if plan.clearance is not None:
+            crane.draw_clearance(rec, ctx.warehouse, plan.clearance, motion, dense)
     elif 2 <= m <= 3:
-        _axis_space(rec, t, position, plan)
-    _summary(rec, plan, len(t))
+        _axis_space(rec, dense, plan)
+    log_plan_summary(rec, plan, labels, bound, marked)
+
+
+def _curves(
+    rec: Recording, plan: PlanResponse, dense: Curves, labels: list[str]
+) -> tuple[int, int]:
+    """The profile's curves and the samples on them; (samples marked, samples)."""
+    m = len(labels)
+    colors = [palette.axis(i) for i in range(m)]
+    t = np.asarray(plan.samples.time, dtype=np.float64)
+    pick = slice(None)
+    if t.size > MAX_MARKED:
+        pick = np.unique(np.linspace(0, t.size - 1, MAX_MARKED).round().astype(int))
+    # markers small enough that a hundred of them leave the curve visible between them
+    size = 3.5 if len(t[pick]) <= 30 else 2.0 if len(t[pick]) <= 150 else 1.2
+    for quantity, unit in plan_quantities(dense.jerk is not None).items():
+        names = [f"{x} [{unit}]" for x in labels]
+        path = f"plan/{quantity}"
+        rec.static(f"{path}/curve", c.series_lines(names, colors, [2.0] * m))
+        rec.columns(f"{path}/curve", dense.time, c.scalars_column(getattr(dense, quantity).T))
+        values = np.asarray(getattr(plan.samples, quantity), dtype=np.float64).reshape(m, -1)
+        rec.static(f"{path}/samples", c.series_points(names, colors, "circle", size))
+        rec.columns(f"{path}/samples", t[pick], c.scalars_column(values[:, pick].T))
+    return len(t[pick]), len(t)
+
+
+def _waypoints(rec: Recording, plan: PlanResponse) -> None:
+    """Diamonds at each waypoint's time: its position, and the velocity chosen there."""
+    if not plan.waypoints:
+        return
+    m = len(plan.axis_durations)
+    t = np.array([w.time for w in plan.waypoints])
+    for quantity, values in (
+        ("position", [w.position for w in plan.waypoints]),
+        ("velocity", [w.velocity for w in plan.waypoints]),
+    ):
+        path = f"plan/{quantity}/waypoints"
+        rec.static(path, c.series_points(["waypoints"] * m, [palette.LIGHT] * m, "diamond", 6.0))
+        rec.columns(path, t, c.scalars_column(np.asarray(values, dtype=np.float64)))
+
+
+def _overshoot(rec: Recording, plan: PlanResponse, motion: Motion) -> None:
+    """A triangle at the extreme of each axis that overshoots (``Profile.extrema``)."""
+    if not plan.overshoot or not any(plan.overshoot):
+        return
+    m = len(plan.overshoot)
+    rows_t, rows = [], []
+    for i, over in enumerate(plan.overshoot):
+        ext = motion.extrema(i) if over else None
+        if ext is None:
+            continue
+        lo, t_lo, hi, t_hi = ext
+        c0, c1 = sorted((plan.current_position[i], plan.target_position[i]))
+        for value, when, outside in ((lo, t_lo, lo < c0), (hi, t_hi, hi > c1)):
+            if outside:
+                row = np.full(m, np.nan)
+                row[i] = value
+                rows_t.append(when)
+                rows.append(row)
+    if rows:
+        path = "plan/position/overshoot"
+        rec.static(path, c.series_points(["overshoot"] * m, [palette.NOW] * m, "down", 7.0))
+        rec.columns(path, np.array(rows_t), c.scalars_column(np.array(rows)))
 
 
 def _family(rec: Recording, plan: PlanResponse) -> None:
-    """The ``compare_n`` family on a common time grid, evaluated by core's profile."""
+    """The ``compare_n`` family on a common time grid, evaluated by core's profile; every
+    (member, axis) in its own colour: one axis blue to yellow, several axes each a shade
+    of its own colour from dark (first n) to light (last)."""
     alternatives = plan.alternatives or []
-    m = len(plan.n)
+    m = len(plan.axis_durations)
     shown = min(m, FAMILY_AXES)
     end = max(a.duration for a in alternatives) or 1.0
     ft = np.linspace(0.0, end, FAMILY_SAMPLES)
-    curves: dict[str, list[np.ndarray]] = {q: [] for q in PLAN_QUANTITIES}
+    curves: dict[str, list[np.ndarray]] = {q: [] for q in plan_quantities(False)}
     names, colors = [], []
+    count = len(alternatives)
     for j, alt in enumerate(alternatives):
         pos, vel, acc = trapezoid.evaluate(
             plan.current_position, plan.target_position, alt.axis_durations, alt.n, ft
@@ -68,19 +155,24 @@ def _family(rec: Recording, plan: PlanResponse) -> None:
             curves[quantity].extend(values[:shown])
         name = f"n = {g(alt.n, 4)}" + ("" if alt.within_limits else " (!)")
         names.extend(f"axis {i}, {name}" for i in range(shown))
-        colors.extend(palette.ramp(j, len(alternatives)) for _ in range(shown))
+        colors.extend(
+            palette.ramp(j, count) if shown == 1 else palette.shade(i, j, count)
+            for i in range(shown)
+        )
     for quantity, values in curves.items():
         path = f"family/{quantity}"
         rec.static(path, c.series_lines(names, colors))
         rec.columns(path, ft, c.scalars_column(np.stack(values, axis=1)))
 
 
-def _axis_space(rec: Recording, t: np.ndarray, position: np.ndarray, plan: PlanResponse) -> None:
-    """The path of 2 or 3 axes as a curve in 3D (axis i on x, y, z), a point moving along it.
+def _axis_space(rec: Recording, dense: Curves, plan: PlanResponse) -> None:
+    """The path of 2 or 3 axes as a curve in 3D (axis i on x, y, z), a point moving along it,
+    the waypoints labelled with their time.
 
     Drawn in a frame scaled to unit size around the move's centre, so that the pre-built
     blueprint's fixed camera frames any move.
     """
+    position = dense.position
     m = position.shape[0]
     p = np.zeros((position.shape[1], 3))
     p[:, :m] = position.T
@@ -91,42 +183,28 @@ def _axis_space(rec: Recording, t: np.ndarray, position: np.ndarray, plan: PlanR
     extent = float(np.max(hi - lo)) or 1.0
     rec.static("/", c.view_coordinates_z_up())
     rec.static("space", c.transform3d(-(lo + hi) / (2 * extent), scale=1.0 / extent))
-    order = np.argsort(t, kind="stable")  # at_times may come in any order
     rec.static(
         "space/path",
-        c.line_strips3d([p[order]], line_colors=[palette.PATH], radii=[extent * 0.004]),
+        c.line_strips3d([p], line_colors=[palette.PATH], radii=[extent * 0.004]),
         c.points3d(
             ends, labels=["current", "target"], point_colors=[palette.LIGHT], radii=[extent * 0.012]
         ),
     )
+    if plan.waypoints:
+        w = np.zeros((len(plan.waypoints), 3))
+        w[:, :m] = [x.position for x in plan.waypoints]
+        rec.static(
+            "space/waypoints",
+            c.points3d(
+                w,
+                labels=[f"w{k} {g(x.time, 3)} s" for k, x in enumerate(plan.waypoints)],
+                show_labels=len(w) <= 12,
+                point_colors=[palette.LIGHT],
+                radii=[extent * 0.01],
+            ),
+        )
     rec.static(
         "space/point",
-        c.points3d(point_colors=[palette.NOW], labels=["now"], radii=[extent * 0.02]),
+        c.points3d(point_colors=[palette.NOW], radii=[extent * 0.02]),
     )
-    rec.columns("space/point", t, c.positions_column(p))
-
-
-def _summary(rec: Recording, plan: PlanResponse, samples: int) -> None:
-    rows = [
-        ("mode", plan.mode),
-        ("synchronization", plan.synchronization),
-        ("duration [s] (last arrival)", g(plan.duration)),
-        ("samples", str(samples)),
-    ]
-    table = "| axis | current | target | n | arrival [s] | t1, t2 [s] | peak v | peak a |\n"
-    table += "|---|---|---|---|---|---|---|---|\n"
-    for i, (t1, t2) in enumerate(plan.phase_times):
-        table += (
-            f"| {i} | {g(plan.current_position[i])} | {g(plan.target_position[i])} "
-            f"| {g(plan.n[i])} | {g(plan.axis_durations[i])} | {g(t1)}, {g(t2)} "
-            f"| {g(plan.peak_velocity[i])} | {g(plan.peak_acceleration[i])} |\n"
-        )
-    extra = "## Per axis (SI units: m, m/s, m/s²)\n\n" + table
-    if plan.alternatives:
-        extra += "\n## compare_n family\n\n| n | duration [s] | within limits |\n|---|---|---|\n"
-        extra += "".join(
-            f"| {g(a.n)} | {g(a.duration)} | {a.within_limits} |\n" for a in plan.alternatives
-        )
-        if len(plan.n) > FAMILY_AXES:
-            extra += f"\nThe family plots show the first {FAMILY_AXES} of {len(plan.n)} axes.\n"
-    log_summary(rec, "n-period trajectory", rows, extra)
+    rec.columns("space/point", dense.time, c.positions_column(p))

@@ -1,0 +1,117 @@
+"""The /plan Summary: what was planned, in tables short enough for its panel.
+
+The layout gives the Summary about half the right column of a 1600 × 900 viewer: it holds a
+dozen table rows and a few axes without scrolling. So the per-axis table has one row per axis
+and only what an operator compares across axes; the phases are in their own view (the lanes),
+the waypoints in a table of their own, the clearance of a crane move in a section of its own,
+and the family (``compare_n``) in a table after them. The title is a level 4 heading and the
+sections bold lines: the viewer's level 1 heading takes three lines of the panel. What the
+marks mean is said by the views' names and legends, and the README, not here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from schemas.plan import PlanResponse
+from service.recording.render.documents import g, log_summary
+from service.recording.render.writer import Recording
+
+#: Rows of a table before it is cut (the rest is in the Response).
+MAX_ROWS = 16
+
+
+def _n(value: float | None) -> str:
+    return "—" if value is None else g(value, 4)
+
+
+def _cut(rows: list[str], what: str) -> str:
+    text = "".join(rows[:MAX_ROWS])
+    if len(rows) > MAX_ROWS:
+        text += f"\n… and {len(rows) - MAX_ROWS} more {what} (see the Response)\n"
+    return text
+
+
+def log_plan_summary(
+    rec: Recording,
+    plan: PlanResponse,
+    labels: Sequence[str],
+    bound: list[set[str]],
+    marked: tuple[int, int],
+) -> None:
+    """``/summary`` of a /plan; ``marked`` is (samples marked on the curves, samples)."""
+    profile = plan.profile
+    title = "n-period trajectory" if profile == "n-period" else f"{profile} trajectory"
+    sync = plan.synchronization
+    if plan.synchronization_fallback:
+        sync += " (fallback to time, see below)"
+    shown, samples = marked
+    rows = [
+        ("profile, mode", f"{profile}, {plan.mode}"),
+        ("synchronization", sync),
+        ("duration [s] (last arrival)", g(plan.duration)),
+        ("samples", str(samples) + ("" if shown == samples else f" ({shown} marked)")),
+    ]  # fmt: skip
+    m = len(plan.axis_durations)
+    head = "| axis | from → to [m] | arrival [s] | peak v, a | n | binds |"
+    sep = "|---|---|---|---|---|---|"
+    overshoot = plan.overshoot is not None and any(plan.overshoot)
+    if overshoot:
+        head, sep = head + " overshoot: range [m] |", sep + "---|"
+    table = [head + "\n", sep + "\n"]
+    for i in range(m):
+        binds = ", ".join(sorted(bound[i])) or "—"
+        row = (
+            f"| {labels[i]} | {g(plan.current_position[i], 5)} → {g(plan.target_position[i], 5)} "
+            f"| {g(plan.axis_durations[i], 5)} "
+            f"| {g(plan.peak_velocity[i], 4)}, {g(plan.peak_acceleration[i], 4)} "
+            f"| {_n(plan.n[i])} | {binds} |"
+        )
+        if overshoot:
+            lo, hi = plan.position_extrema[i]
+            row += f" {'yes' if plan.overshoot[i] else 'no'}: {g(lo, 5)} … {g(hi, 5)} |"
+        table.append(row + "\n")
+    extra = "**Per axis** (m, m/s, m/s²)\n\n" + _cut(table, "axes")
+    if plan.synchronization_fallback:
+        extra += f"\n**synchronization_fallback**: {plan.synchronization_fallback}\n"
+    if plan.waypoints:
+        extra += "\n**Waypoints** (diamonds on the curves)\n\n| # | t [s] | position | velocity |\n"
+        extra += "|---|---|---|---|\n" + _cut(
+            [
+                f"| {k} | {g(w.time, 5)} | {', '.join(g(x, 4) for x in w.position)} "
+                f"| {', '.join(g(x, 4) for x in w.velocity)} |\n"
+                for k, w in enumerate(plan.waypoints)
+            ],
+            "waypoints",
+        )
+    if plan.clearance is not None:
+        extra += _clearance(plan)
+    if plan.alternatives:
+        extra += "\n**compare_n family**\n\n| n | duration [s] | within limits |\n|---|---|---|\n"
+        extra += _cut(
+            [f"| {g(a.n)} | {g(a.duration)} | {a.within_limits} |\n" for a in plan.alternatives],
+            "members",
+        )
+    log_summary(rec, title, rows, extra, level=4)
+
+
+def _clearance(plan: PlanResponse) -> str:
+    cl = plan.clearance
+    assert cl is not None
+    rows = [
+        ("least distance [m]", f"{g(cl.min_distance, 4)} at {g(cl.time_of_min, 4)} s"),
+        ("between", f"{cl.part} and {cl.structure}"),
+    ]
+    if cl.first_contact_time is not None:
+        rows.append(
+            (
+                "**first contact**",
+                f"**{cl.first_contact_part} × {cl.first_contact_structure} at "
+                f"{g(cl.first_contact_time, 4)} s** (red in 3D, red line on the plots)",
+            )
+        )
+    else:
+        rows.append(("first contact", "none: the move is clear"))
+    rows.append(("checks, guaranteed clear", f"{cl.checks}, {cl.guaranteed_clear}"))
+    body = "".join(f"| {k} | {v} |\n" for k, v in rows)
+    return "\n**Clearance** (crane vs rack)\n\n| | |\n|---|---|\n" + body

@@ -67,32 +67,36 @@ def draw_clearance(
     part = cl.first_contact_part if contact else cl.part
     touched = cl.first_contact_structure if contact else cl.structure
     color = palette.CONTACT if contact else palette.SEGMENT
+    short = f"{'first contact' if contact else 'closest'} {g(when, 4)} s"
     text = (
         f"first contact at {g(when, 4)} s: {part} × {touched}"
         if contact
         else f"closest at {g(when, 4)} s: {part} ↔ {touched}, {g(cl.min_distance, 3)} m"
+    )
+    x, z, y = motion.at(np.array([when])).position[:, 0]
+    at = next(
+        (p for p in warehouse.crane_parts(float(x), float(z), float(y)) if p.name == part), None
     )
     box = structure.get(touched or "")
     if box is not None:
         rec.static(
             "warehouse/contact/structure",
             c.boxes3d([box.half_extents], centers=[box.center], box_colors=[color], solid=True),
-            c.points3d([np.add(box.center, [0.0, 0.0, box.half_extents[2] + 0.5])],
-                       labels=[text], radii=[0.0], point_colors=[color]),
+        )
+    if at is not None:
+        # the label above the part where it touches, not at the upright's mid-height
+        rec.static(
+            "warehouse/contact/part",
+            c.boxes3d([at.half_extents], centers=[at.center], box_colors=[color]),
+            c.points3d([np.add(at.center, [0.0, 0.0, 1.2])], labels=[text], radii=[0.0],
+                       point_colors=[color]),
         )  # fmt: skip
-    x, z, y = motion.at(np.array([when])).position[:, 0]
-    for p in warehouse.crane_parts(float(x), float(z), float(y)):
-        if p.name == part:
-            rec.static(
-                "warehouse/contact/part",
-                c.boxes3d([p.half_extents], centers=[p.center], box_colors=[color]),
-            )
     for quantity in ("position", "velocity", "acceleration"):
         values = getattr(dense, quantity)
         lo, hi = float(values.min()), float(values.max())
         if hi == lo:
             lo, hi = lo - 0.5, hi + 0.5
-        vertical(rec, f"plan/{quantity}/contact", when, lo, hi, text, color)
+        vertical(rec, f"plan/{quantity}/contact", when, lo, hi, short, color)
 
 
 @functools.lru_cache(maxsize=8)

@@ -131,37 +131,37 @@ def _plan(jerk: bool, family: bool, where: str) -> rrb.Blueprint:
                 origin="/warehouse",
                 name="Crane (play t): mast yellow, carriage orange, fork red, camera cyan",
                 line_grid=rrb.LineGrid3D(visible=False),
+                # Following the carriage, the eye keeps the offset position - look_target
+                # from it (checked with the viewer): ahead of the crane, on the aisle's right
+                # side, above it, so that the camera (on the carriage's +x face), the fork and
+                # the left rack it reaches into face the eye.
                 eye_controls=rrb.EyeControls3D(
-                    position=[-9.0, -11.0, 7.0],
-                    look_target=[0.0, 0.0, 3.0],
+                    position=[5.5, -2.8, 3.3],
+                    look_target=[0.0, 0.0, 0.0],
                     eye_up=[0, 0, 1],
                     tracking_entity="/warehouse/crane/carriage",
                 ),
             )
         )
-        shares.append(6.0)
-    if family:
-        right.append(
-            rrb.Tabs(
-                *(
-                    rrb.TimeSeriesView(origin=f"/family/{q}", name=f"compare_n: {q} [{u}]")
-                    for q, u in PLAN_QUANTITIES.items()
-                )
-            )
-        )
+        shares = [7.0, 5.0]
+    space = rrb.Spatial3DView(
+        origin="/",
+        contents="/space/**",
+        name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
+        eye_controls=rrb.EyeControls3D(
+            position=[0.3, -0.55, 0.38], look_target=[0, 0, 0], eye_up=[0, 0, 1]
+        ),
+        line_grid=rrb.LineGrid3D(visible=False),
+    )
+    if family:  # the family's plots, the axis space as one more tab: the Summary keeps room
+        family_tabs: list[Any] = [
+            rrb.TimeSeriesView(origin=f"/family/{q}", name=f"compare_n: {q} [{u}]")
+            for q, u in PLAN_QUANTITIES.items()
+        ]
+        right.append(rrb.Tabs(*family_tabs, *([space] if where == "space" else [])))
         shares.append(4.0)
-    if where == "space":
-        right.append(
-            rrb.Spatial3DView(
-                origin="/",
-                contents="/space/**",
-                name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
-                eye_controls=rrb.EyeControls3D(
-                    position=[0.3, -0.55, 0.38], look_target=[0, 0, 0], eye_up=[0, 0, 1]
-                ),
-                line_grid=rrb.LineGrid3D(visible=False),
-            )
-        )
+    elif where == "space":
+        right.append(space)
         shares.append(3.0)
     plots: list[Any] = [
         rrb.TimeSeriesView(origin=f"/plan/{q}", name=f"{q.capitalize()} [{u}]", axis_x=_WHOLE_TIME)

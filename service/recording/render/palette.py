@@ -50,9 +50,11 @@ def dim(color: tuple[int, int, int]) -> tuple[int, int, int, int]:
 def shade(i: int, j: int, count: int) -> tuple[int, int, int]:
     """Axis ``i``'s colour for member ``j`` of ``count`` (the compare_n family of several
     axes): from dark (first) to light (last), so that every (axis, n) has its own colour."""
-    f = j / max(count - 1, 1)
+    if count <= 1:
+        return axis(i)
+    f = j / (count - 1)
     base = np.asarray(axis(i), dtype=np.float64)
-    dark, light = 0.45 * base, base + 0.65 * (255.0 - base)
+    dark, light = 0.55 * base, base + 0.6 * (255.0 - base)
     r, g, b = np.rint(dark + f * (light - dark)).astype(int)
     return (int(r), int(g), int(b))
 
@@ -60,7 +62,7 @@ def shade(i: int, j: int, count: int) -> tuple[int, int, int]:
 #: Phase kinds (``core.motion.profile.PHASE_KINDS``) in the /plan phase lanes, and "arrived".
 PHASES = {
     "accelerate": (67, 160, 71), "cruise": (120, 144, 156), "decelerate": (229, 57, 53),
-    "jerk": (171, 71, 188), "brake": (255, 143, 0), "arrived": (55, 60, 70),
+    "jerk": (171, 71, 188), "brake": (255, 143, 0), "arrived": (55, 60, 70), "hold": (55, 60, 70),
 }  # fmt: skip
 
 

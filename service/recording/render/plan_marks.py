@@ -10,7 +10,7 @@
   legend lists them once.
 - **Phases** (``/phases/<axis>``): one lane per axis in a state timeline, a state per phase
   (its kind and, in brackets, the limit that binds in it: :data:`LIMIT_TEXT`), then
-  "arrived"; colours by kind.
+  "arrived" (or "hold" for an axis that does not move); colours by kind.
 - **Vertical markers** (:func:`vertical`): an instant across a plot (two points at the same
   time, aggregation off so that the viewer keeps both).
 """
@@ -171,9 +171,11 @@ def vertical(
     )
 
 
-def lane_name(label: str) -> str:
-    """An entity name for an axis label (entity paths want no spaces)."""
-    return re.sub(r"[^0-9A-Za-z_-]+", "_", label).strip("_") or "axis"
+def lane_name(i: int, label: str) -> str:
+    """The entity name of axis ``i``'s lane: its index first (the view sorts lanes by name),
+    then its label without spaces (entity paths want none)."""
+    name = re.sub(r"[^0-9A-Za-z_-]+", "_", label).strip("_")
+    return str(i) if name in ("", f"axis_{i}") else f"{i}_{name}"
 
 
 def phase_lanes(plan: PlanResponse, motion: Motion, bound: list[set[str]]) -> list[list]:
@@ -185,7 +187,7 @@ def phase_lanes(plan: PlanResponse, motion: Motion, bound: list[set[str]]) -> li
                 (p.start, p.kind + (f" ({LIMIT_TEXT[p.limit]})" if p.limit else ""))
                 for p in plan.phases[i]
             ]
-        elif tf > 0.0:
+        elif tf > 0.0 and plan.peak_velocity[i] != 0.0:
             t1, t2 = plan.phase_times[i]
             by_a = " (a)" if "acceleration" in bound[i] else ""
             cruise = " (v)" if "velocity" in bound[i] else ""
@@ -194,7 +196,9 @@ def phase_lanes(plan: PlanResponse, motion: Motion, bound: list[set[str]]) -> li
             states += [(t2, "decelerate" + by_a)]
         else:
             states = []
-        if tf < motion.end or not states:
+        if not states:
+            states.append((0.0, "hold"))  # an axis that does not move
+        elif tf < motion.end:
             states.append((tf, "arrived"))
         lanes.append(states)
     return lanes
@@ -204,8 +208,8 @@ def log_phases(
     rec: Recording, plan: PlanResponse, motion: Motion, bound: list[set[str]], labels: list[str]
 ) -> None:
     """``/phases/<axis>``: each axis's phases as the states of a lane (module docstring)."""
-    for label, states in zip(labels, phase_lanes(plan, motion, bound), strict=True):
-        path = f"phases/{lane_name(label)}"
+    for i, states in enumerate(phase_lanes(plan, motion, bound)):
+        path = f"phases/{lane_name(i, labels[i])}"
         values = list(dict.fromkeys(s for _, s in states))
         rec.static(
             path, c.state_configuration(values, [palette.phase(v.split(" ")[0]) for v in values])

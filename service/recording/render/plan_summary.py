@@ -3,10 +3,11 @@
 The layout gives the Summary about half the right column of a 1600 × 900 viewer: it holds a
 dozen table rows and a few axes without scrolling. So the per-axis table has one row per axis
 and only what an operator compares across axes; the phases are in their own view (the lanes),
-the waypoints in a table of their own, the clearance of a crane move in a section of its own,
-and the family (``compare_n``) in a table after them. The title is a level 4 heading and the
-sections bold lines: the viewer's level 1 heading takes three lines of the panel. What the
-marks mean is said by the views' names and legends, and the README, not here.
+the waypoints in a table of their own, a crane move's clearance in the first table (its part
+names, first contact in bold), and the family (``compare_n``) in a wide table after
+them. The title is a level 4 heading and the sections bold lines: the viewer's level 1 heading
+takes three lines of the panel. What the marks mean is said by the views' names and legends,
+and the README, not here.
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ def log_plan_summary(
         ("duration [s] (last arrival)", g(plan.duration)),
         ("samples", str(samples) + ("" if shown == samples else f" ({shown} marked)")),
     ]  # fmt: skip
+    if plan.clearance is not None:  # a crane move's result that must not be below the fold
+        rows += _clearance(plan)
     m = len(plan.axis_durations)
     head = "| axis | from → to [m] | arrival [s] | peak v, a | n | binds |"
     sep = "|---|---|---|---|---|---|"
@@ -84,34 +87,43 @@ def log_plan_summary(
             ],
             "waypoints",
         )
-    if plan.clearance is not None:
-        extra += _clearance(plan)
     if plan.alternatives:
-        extra += "\n**compare_n family**\n\n| n | duration [s] | within limits |\n|---|---|---|\n"
-        extra += _cut(
-            [f"| {g(a.n)} | {g(a.duration)} | {a.within_limits} |\n" for a in plan.alternatives],
-            "members",
-        )
+        extra += _family(plan)
     log_summary(rec, title, rows, extra, level=4)
 
 
-def _clearance(plan: PlanResponse) -> str:
+def _clearance(plan: PlanResponse) -> list[tuple[str, str]]:
+    """The clearance rows of the first table: first contact (bold), least distance, checks."""
     cl = plan.clearance
     assert cl is not None
-    rows = [
-        ("least distance [m]", f"{g(cl.min_distance, 4)} at {g(cl.time_of_min, 4)} s"),
-        ("between", f"{cl.part} and {cl.structure}"),
-    ]
-    if cl.first_contact_time is not None:
-        rows.append(
-            (
-                "**first contact**",
-                f"**{cl.first_contact_part} × {cl.first_contact_structure} at "
-                f"{g(cl.first_contact_time, 4)} s** (red in 3D, red line on the plots)",
-            )
-        )
+    if cl.first_contact_time is None:
+        contact = "none: the move is clear"
     else:
-        rows.append(("first contact", "none: the move is clear"))
-    rows.append(("checks, guaranteed clear", f"{cl.checks}, {cl.guaranteed_clear}"))
-    body = "".join(f"| {k} | {v} |\n" for k, v in rows)
-    return "\n**Clearance** (crane vs rack)\n\n| | |\n|---|---|\n" + body
+        contact = (
+            f"**{cl.first_contact_part} × {cl.first_contact_structure} at "
+            f"{g(cl.first_contact_time, 4)} s**"
+        )
+    return [
+        ("clearance: first contact", contact),
+        ("least distance [m], when", f"{g(cl.min_distance, 4)} at {g(cl.time_of_min, 4)} s"),
+        ("between (part, structure)", f"{cl.part}, {cl.structure}"),
+        ("checks, guaranteed clear", f"{cl.checks}, {cl.guaranteed_clear}"),
+    ]
+
+
+#: compare_n members per row of the family table (a wide table is shorter).
+FAMILY_COLUMNS = 3
+
+
+def _family(plan: PlanResponse) -> str:
+    """The compare_n family, :data:`FAMILY_COLUMNS` members a row: n and duration, "(!)" when
+    a given limit is exceeded."""
+    cells = [
+        f"| {g(a.n, 4)} | {g(a.duration, 5)}{'' if a.within_limits else ' (!)'} "
+        for a in plan.alternatives or []
+    ]
+    k = FAMILY_COLUMNS
+    rows = ["".join(cells[r : r + k]) + "| | " * (k - len(cells[r : r + k])) + "|\n"
+            for r in range(0, len(cells), k)]  # fmt: skip
+    head = "| n | duration [s] " * k + "|\n" + "|---|---" * k + "|\n"
+    return "\n**compare_n family** ((!): beyond a limit)\n\n" + head + _cut(rows, "rows")

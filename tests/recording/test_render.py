@@ -1,15 +1,12 @@
+# ruff: noqa: F401, F811 (the fixtures are imported from test_render_support)
 """Each endpoint's recording, rendered from a real response and read back with the pinned
-rerun-sdk, shows what the response says.
-
-The responses come from the service itself (recording disabled); they are validated by the
-endpoint registry as a stored row would be, rendered by a :class:`Renderer`, and the bytes are
-read back with ``tests/recording/rrd.py``.
+rerun-sdk, shows what the response says; the renderer's own behaviour (failures, ids, threads,
+layouts). /plan has its own module (``test_render_plan.py``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from pathlib import Path
 
@@ -18,7 +15,6 @@ import pytest
 from pydantic import BaseModel
 
 from core.asrs.warehouse import Warehouse
-from service.endpoints import ENDPOINTS
 from service.recording.render import (
     RenderContext,
     Renderer,
@@ -30,74 +26,19 @@ from service.recording.render import (
 from service.recording.render import plan as plan_drawing
 from service.recording.render import rrd as frames
 from service.recording.render.writer import PLACEHOLDER_ID, Writer
-from service.settings import Settings
 from service.warehouse import describe, load_warehouse
 from tests.recording import rrd
-
-F32 = 1e-6  # Rerun stores positions and sizes as float32
-CREATED_NS = 1_765_000_000_123_000_000
-
-
-@pytest.fixture(scope="module")
-def renderer():
-    r = Renderer(RenderContext(warehouse=load_warehouse(None)))
-    yield r
-    r.close()
-
-
-@pytest.fixture
-def service(make_client, tmp_path):
-    settings = Settings(recordings_dir=tmp_path / "recordings", warmup=False, api_key=None,
-                        recording_enabled=False)  # fmt: skip
-    with make_client(settings) as client:
-        yield client
-
-
-def job_for(service, endpoint: str, body: dict, rid: str = "5" * 32) -> tuple[dict, RenderJob]:
-    """The service's answer to ``body`` and the job a stored row of it would be."""
-    r = service.post(f"/{endpoint}", json=body)
-    assert r.status_code == 200, r.text
-    out = r.json()
-    assert out["recording"] == "disabled"
-    stored = {k: v for k, v in out.items() if k not in ("recording", "recording_id")}
-    entry = ENDPOINTS[endpoint]
-    job = RenderJob(
-        id=rid,
-        endpoint=endpoint,
-        created_ns=CREATED_NS,
-        request=entry.parse_request(json.dumps(body).encode()),
-        response=entry.parse_response(json.dumps(stored).encode()),
-    )
-    return out, job
-
-
-def read(data: bytes, tmp_path: Path, name: str = "r.rrd") -> rrd.Recording:
-    path = tmp_path / name
-    path.write_bytes(data)
-    return rrd.read(path)
-
-
-def record(service, renderer, tmp_path, endpoint: str, body: dict) -> tuple[dict, rrd.Recording]:
-    out, job = job_for(service, endpoint, body)
-    rendered = renderer.render(job)
-    assert rendered.visuals_error is None
-    rec = read(rendered.rrd, tmp_path)
-    assert rec.complete, "footer missing"
-    assert rec.application_id == "asrs-motion"
-    assert rec.recording_id == job.id
-    assert rec.blueprints == 1
-    return out, rec
-
-
-def document_json(rec: rrd.Recording, entity: str) -> dict:
-    text = rec.text(entity)
-    return json.loads(text.split("```json\n", 1)[1].rsplit("\n```", 1)[0])
-
-
-def close32(a, b) -> bool:
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return a.shape == b.shape and np.allclose(a, b, rtol=F32, atol=F32 * max(1.0, np.abs(b).max()))
-
+from tests.recording.test_render_support import (
+    CREATED_NS,
+    F32,
+    close32,
+    document_json,
+    job_for,
+    read,
+    record,
+    renderer,
+    service,
+)
 
 # ---------------------------------------------------------------------------- /cycle-time
 
@@ -190,51 +131,10 @@ def test_cycle_time_of_the_configured_warehouse_uses_its_crane(service, renderer
     assert t[-1] == pytest.approx(out["jobs_total_time"], rel=1e-9)
 
 
-# ---------------------------------------------------------------------------- /plan
+# ---------------------------------------------------------------------------- /plan (crane)
 
-PLAN = {
-    "current_position": [0.0, 5.0, -1.0],
-    "target_position": [10.0, 1.0, 2.0],
-    "max_velocity": [3.0, 1.0, 0.5],
-    "max_acceleration": [0.5, 0.5, 0.5],
-    "synchronization": "time",
-    "sample_period": 0.25,
-}
-UNITS = {"position": "m", "velocity": "m/s", "acceleration": "m/s²"}
 CRANE_MOVE = {"from_location": {"bay": 2, "level": 1}, "to_location": {"bay": 15, "level": 6},
               "synchronization": "time", "samples": 41}  # fmt: skip
-
-
-def test_plan_recording_series_equal_the_samples(service, renderer, tmp_path):
-    out, rec = record(service, renderer, tmp_path, "plan", PLAN)
-    samples = out["samples"]
-    for quantity in ("position", "velocity", "acceleration"):
-        t, v = rec.scalars(f"/plan/{quantity}")
-        assert np.allclose(t, samples["time"], rtol=0, atol=1e-9)
-        assert np.array_equal(v.T, samples[quantity]), quantity  # float64, exact
-        names = rec.value(f"/plan/{quantity}", "SeriesLines:names")
-        assert names == [f"axis {i} [{u}]" for i, u in enumerate([UNITS[quantity]] * 3)]
-    assert "/space/path" in rec.entities  # 3 axes: the path in axis space
-    assert not any(e.startswith("/family") for e in rec.entities)
-    assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN}
-
-
-def test_plan_between_locations_shows_the_crane_moving_in_the_rack(service, renderer, tmp_path):
-    out, rec = record(service, renderer, tmp_path, "plan", CRANE_MOVE)
-    structure = service.get("/warehouse").json()["structure"]
-    centers = rec.value("/warehouse/rack", "Boxes3D:centers")
-    assert close32(centers, [b["position"] for b in structure])
-    t, translations = rec.series("/warehouse/crane/mast", "Transform3D:translation")
-    assert close32(t, out["samples"]["time"])
-    x = np.array([v[0][0] for v in translations])
-    assert close32(x, out["samples"]["position"][0])  # the mast follows the travel axis
-    t, carriage = rec.series("/warehouse/crane/carriage", "Transform3D:translation")
-    z = np.array([v[0][2] for v in carriage])
-    lift = np.array(out["samples"]["position"][1])
-    assert np.allclose(z - lift, z[0] - lift[0], atol=1e-5)  # and the carriage the lift axis
-    names = rec.value("/plan/position", "SeriesLines:names")
-    assert names == ["travel [m]", "lift [m]", "fork [m]"]
-    assert not any(e.startswith("/space") for e in rec.entities)  # no view shows it
 
 
 def test_the_crane_is_drawn_in_the_warehouse_of_the_context(service, tmp_path):
@@ -249,34 +149,6 @@ def test_the_crane_is_drawn_in_the_warehouse_of_the_context(service, tmp_path):
         own.close()
     centers = rec.value("/warehouse/rack", "Boxes3D:centers")
     assert close32(centers, [p.center for p in small.structure()])
-
-
-def test_plan_recording_compare_n_family(service, renderer, tmp_path):
-    body = {
-        "current_position": [0.0],
-        "target_position": [1.0],
-        "duration": 1.0,
-        "n": 2.0,
-        "compare_n": [2, 3, 4, 5, 6, 7, 8, 9, 10],
-    }
-    out, rec = record(service, renderer, tmp_path, "plan", body)
-    alternatives = out["alternatives"]
-    assert len(alternatives) == 9
-    _, positions = rec.scalars("/family/position")
-    _, velocities = rec.scalars("/family/velocity")
-    _, accelerations = rec.scalars("/family/acceleration")
-    names = rec.value("/family/position", "SeriesLines:names")
-    assert positions.shape[1] == len(names) == len(alternatives)  # one axis: one series per n
-    for j, alt in enumerate(alternatives):
-        pos, vel, acc = positions[:, j], velocities[:, j], accelerations[:, j]
-        assert names[j] == f"axis 0, n = {alt['n']:.4g}"
-        assert pos[0] == 0.0 and pos[-1] == pytest.approx(1.0, abs=1e-12)
-        # eq 16 and eq 33 as reported in the response: the curve's peaks
-        assert vel.max() == pytest.approx(alt["peak_velocity"][0], rel=1e-9)
-        assert acc.max() == pytest.approx(alt["peak_acceleration"][0], rel=1e-9)
-        n = alt["n"]
-        assert alt["peak_velocity"][0] == pytest.approx(n / (n - 1), rel=1e-12)
-    assert "/space/path" not in rec.entities  # one axis: no axis-space view
 
 
 # ---------------------------------------------------------------------------- /distance
@@ -457,8 +329,19 @@ def content(rec: rrd.Recording) -> tuple:
         for b in batches:
             b = b.drop_columns(["rerun.controls.RowId"])
             rows.append(b.set_column(b.schema.get_field_index("t"), "t", b["t"].cast("int64")))
-        temporal[entity] = [r.to_pylist() for r in rows]
+        temporal[entity] = _nan_free([r.to_pylist() for r in rows])
     return rec.application_id, rec.recording_id, rec.blueprints, rec.static, temporal
+
+
+def _nan_free(value):
+    """``value`` with every NaN as the string "NaN" (NaN != NaN; the limit lines hold NaNs)."""
+    if isinstance(value, float) and value != value:
+        return "NaN"
+    if isinstance(value, list):
+        return [_nan_free(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _nan_free(v) for k, v in value.items()}
+    return value
 
 
 def test_a_failing_drawing_keeps_the_documents_and_says_why(
@@ -481,7 +364,7 @@ def test_a_failing_drawing_keeps_the_documents_and_says_why(
     monkeypatch.undo()
     # the renderer goes on as before
     again = read(renderer.render(job).rrd, tmp_path, "again.rrd")
-    assert "/error" not in again.entities and "/plan/position" in again.entities
+    assert "/error" not in again.entities and "/plan/position/curve" in again.entities
 
 
 def test_an_endpoint_without_a_drawing_gets_the_documents(renderer, tmp_path):

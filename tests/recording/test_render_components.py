@@ -12,10 +12,12 @@ import pytest
 import rerun as rr
 
 from service.recording.render import components as c
+from service.recording.render import components2d as c2
 
 RGB, RGBA = (1, 2, 3), (10, 20, 30, 255)
 P = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]]
 Q = [[0.0, 0.0, 0.0, 1.0], [0.0, 0.3826834, 0.0, 0.9238795]]
+P2 = [[1.0, 2.0], [4.0, 5.5]]
 SOLID = rr.components.FillMode.Solid
 
 STATIC = [
@@ -46,6 +48,25 @@ STATIC = [
     ("transform", c.transform3d([1, 2, 3], 0.5), rr.Transform3D(translation=[1, 2, 3], scale=0.5)),
     ("bar chart", c.bar_chart([3.0, 1.5, 2.0]), rr.BarChart(np.array([3.0, 1.5, 2.0]))),
     ("view coordinates", c.view_coordinates_z_up(), rr.ViewCoordinates.RIGHT_HAND_Z_UP),
+    ("series unaggregated", c.series_lines(["a"], [RGB], [1.5], aggregate=False),
+     rr.SeriesLines(names=["a"], colors=[RGB], widths=[1.5], aggregation_policy="Off")),
+    ("series points", c.series_points(["a", "b"], [RGB, RGBA], "diamond", 6.0),
+     rr.SeriesPoints(names=["a", "b"], colors=[RGB, RGBA], markers=["diamond", "diamond"],
+                     marker_sizes=[6.0, 6.0])),
+    ("state configuration", c.state_configuration(["x", "y"], [RGB, RGBA]),
+     rr.StateConfiguration(values=["x", "y"], colors=[RGB, RGBA])),
+    ("y up", c2.y_up(), rr.Transform3D(scale=[1, -1, 1])),
+    ("points 2d", c2.points2d(P2, radii=[-2.0], point_colors=[RGB], labels=["a", "b"],
+                             show_labels=True, draw_order=5.0),
+     rr.Points2D(P2, radii=[-2.0], colors=[RGB], labels=["a", "b"], show_labels=True,
+                 draw_order=5.0)),
+    ("strips 2d", c2.line_strips2d([P2, P2[:1]], radii=[0.1], line_colors=[RGB], labels=["l", "m"],
+                                   draw_order=1.0),
+     rr.LineStrips2D([P2, P2[:1]], radii=[0.1], colors=[RGB], labels=["l", "m"], draw_order=1.0)),
+    ("boxes 2d", c2.boxes2d(P2, P2, radii=[-1.0], box_colors=[RGBA], draw_order=2.0),
+     rr.Boxes2D(half_sizes=P2, centers=P2, radii=[-1.0], colors=[RGBA], draw_order=2.0)),
+    ("arrows 2d", c2.arrows2d(P2, P2, RGB, radii=[-1.0]),
+     rr.Arrows2D(origins=P2, vectors=P2, colors=[RGB], radii=[-1.0])),
 ]  # fmt: skip
 
 T = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]])
@@ -59,6 +80,9 @@ COLUMNS = [
      rr.Transform3D.columns(translation=np.c_[T, T[:, :1]])),
     ("text log", c.text_log_column(["a", "b", "c"]),
      rr.TextLog.columns(text=["a", "b", "c"], level=["INFO"] * 3)),
+    ("state change", c.state_change_column(["a", "b", "c"]),
+     rr.StateChange.columns(state=["a", "b", "c"])),
+    ("positions 2d", c2.positions2d_column(T), rr.Points2D.columns(positions=T)),
 ]  # fmt: skip
 
 

@@ -1,0 +1,284 @@
+# ruff: noqa: F401, F811 (the fixtures are imported from test_render_support)
+"""/plan recordings, read back: curves drawn from the profile, the samples on them, limits,
+phases, waypoints, overshoot, the family, the crane and its clearance (issues 14 and 18).
+
+The oracle of a curve is the service itself: the same request asked again with ``at_times`` =
+the instants the recording holds gives the planned motion there, which the curve must equal.
+The timeline is in integer nanoseconds, so an instant read back may sit up to 1 ns before the
+one drawn; where a quantity steps (the acceleration at a phase boundary), the instants within
+2 ns of a boundary are left out of the comparison of that quantity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from service.recording.render import layouts
+from service.recording.render.plan_profile import DENSE_SAMPLES
+from tests.recording.test_render_support import (
+    answer,
+    close32,
+    document_json,
+    job_for,
+    record,
+    renderer,
+    service,
+)
+
+UNITS = {"position": "m", "velocity": "m/s", "acceleration": "m/s²", "jerk": "m/s³"}
+BASE = {"current_position": [0, 0], "target_position": [10, 4], "max_velocity": [2, 1],
+        "max_acceleration": [1, 1]}  # fmt: skip
+JERK = {**BASE, "current_velocity": [1, 0], "max_jerk": 2}  # the issue's examples
+WAYPOINTS = {**BASE, "waypoints": [[5, 3]]}
+PLAN_3 = {"current_position": [0.0, 5.0, -1.0], "target_position": [10.0, 1.0, 2.0],
+          "max_velocity": [3.0, 1.0, 0.5], "max_acceleration": [0.5, 0.5, 0.5],
+          "synchronization": "time", "sample_period": 0.25}  # fmt: skip
+CRANE_MOVE = {"from_location": {"bay": 2, "level": 1}, "to_location": {"bay": 15, "level": 6},
+              "synchronization": "time", "samples": 41}  # fmt: skip
+FORK_IN_RACK = {"current_position": [7, 1.5, 1.4], "target_position": [18.2, 1.5, 1.4],
+                "clearance": True}  # fmt: skip
+
+
+def curve(rec, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(t (k,), values (k, m))`` of the dense curve of ``quantity``."""
+    return rec.scalars(f"/plan/{quantity}/curve")
+
+
+def planned_at(service, body: dict, times: np.ndarray) -> dict:
+    """The service's samples of ``body``'s plan at ``times``."""
+    sampling = ("samples", "sample_period", "at_times")
+    again = {k: v for k, v in body.items() if k not in sampling}
+    return answer(service, "plan", {**again, "at_times": [float(t) for t in times]})["samples"]
+
+
+def boundaries(out: dict) -> np.ndarray:
+    if out.get("phases") is not None:
+        edges = [p[k] for axis in out["phases"] for p in axis for k in ("start", "end")]
+    else:
+        edges = [t for axis in out["phase_times"] for t in axis] + out["axis_durations"]
+    return np.unique(edges)
+
+
+def assert_curves_are_the_plan(service, body: dict, out: dict, rec) -> None:
+    """Every curve equals the plan at its instants; the samples are exactly the response's."""
+    samples = out["samples"]
+    quantities = [q for q in UNITS if samples.get(q) is not None]
+    t, _ = curve(rec, "position")
+    assert t.size >= DENSE_SAMPLES and t[0] == 0.0
+    assert t[-1] == pytest.approx(max(out["duration"], max(samples["time"])), abs=1e-9)
+    edges = boundaries(out)
+    for b in edges[(edges > 0) & (edges < t[-1])]:  # both sides of every boundary are drawn
+        assert np.any((t < b) & (t > b - 3e-9)) and np.any((t >= b - 1e-9) & (t < b + 3e-9)), b
+    want = planned_at(service, body, t)
+    away = np.min(np.abs(t[:, None] - edges[None, :]), axis=1) > 2e-9
+    for quantity in quantities:
+        tq, values = curve(rec, quantity)
+        assert np.array_equal(tq, t), quantity
+        expected = np.asarray(want[quantity]).T
+        scale = 1.0 + np.abs(expected).max()
+        keep = slice(None) if quantity in ("position", "velocity") else away
+        assert np.allclose(values[keep], expected[keep], rtol=0, atol=1e-9 * scale), quantity
+        names = rec.value(f"/plan/{quantity}/curve", "SeriesLines:names")
+        assert names == rec.value(f"/plan/{quantity}/samples", "SeriesPoints:names")
+        assert all(n.endswith(f"[{UNITS[quantity]}]") for n in names)
+        ts, marked = rec.scalars(f"/plan/{quantity}/samples")
+        order = np.argsort(samples["time"], kind="stable")  # Rerun keeps a chunk time-sorted
+        assert np.allclose(ts, np.asarray(samples["time"])[order], rtol=0, atol=1e-9)
+        assert np.array_equal(marked.T, np.asarray(samples[quantity])[:, order]), quantity
+
+
+@pytest.mark.parametrize(
+    "body",
+    [{**BASE, "samples": 5}, PLAN_3, {**BASE, "at_times": [3.0, 0.5, 7.5, 1.0]}],
+    ids=["samples-5", "3-axes-time-sync", "at-times-unsorted-past-arrival"],
+)
+def test_n_period_curves_are_the_profile_whatever_the_samples(service, renderer, tmp_path, body):
+    out, rec = record(service, renderer, tmp_path, "plan", body)
+    assert out.get("profile", "n-period") == "n-period"
+    assert_curves_are_the_plan(service, body, out, rec)
+    _, velocity = curve(rec, "velocity")
+    _, acceleration = curve(rec, "acceleration")
+    for i, (peak_v, peak_a) in enumerate(
+        zip(out["peak_velocity"], out["peak_acceleration"], strict=True)
+    ):
+        # the cruise and the steps are drawn, whatever the samples caught of them
+        assert np.max(np.abs(velocity[:, i])) == pytest.approx(abs(peak_v), rel=1e-12)
+        assert set(np.round(acceleration[:, i] / (peak_a or 1.0), 12)) <= {1.0, 0.0, -1.0}
+        # the cruise is drawn from t1 to t2, however few samples fall in it
+        t, _ = curve(rec, "velocity")
+        cruising = t[np.abs(velocity[:, i]) >= abs(peak_v) * (1 - 1e-12)]
+        t1, t2 = out["phase_times"][i]
+        assert cruising.min() == pytest.approx(t1, abs=2e-9)
+        assert cruising.max() == pytest.approx(t2, abs=2e-9)
+
+
+def test_jerk_limited_plan_shows_jerk_limits_phases_and_summary(service, renderer, tmp_path):
+    out, rec = record(service, renderer, tmp_path, "plan", JERK)
+    assert out["profile"] == "jerk-limited" and out["n"] == [None, None]
+    assert_curves_are_the_plan(service, JERK, out, rec)
+    _, jerk = rec.scalars("/plan/jerk/samples")
+    assert np.array_equal(jerk.T, out["samples"]["jerk"])
+    # limits: dashed lines at ±limit per axis (NaN between the dashes), named once per axis
+    for quantity, limit in (("velocity", [2, 1]), ("acceleration", [1, 1]), ("jerk", [2, 2])):
+        _, lines = rec.scalars(f"/plan/{quantity}/limits")
+        names = rec.value(f"/plan/{quantity}/limits", "SeriesLines:names")
+        assert lines.shape[1] == len(names) == 4
+        assert np.isnan(lines).any()
+        for i in range(2):
+            assert np.nanmax(lines[:, 2 * i]) == limit[i] and np.nanmin(lines[:, 2 * i]) == limit[i]
+            assert np.nanmax(lines[:, 2 * i + 1]) == -limit[i]
+            binds = quantity in {p["limit"] for p in out["phases"][i]}
+            assert names[2 * i] == names[2 * i + 1]
+            assert names[2 * i].endswith(" binds") == binds, names
+    # phases: one lane per axis, a state per phase from its start, then nothing after arrival
+    for i, phases in enumerate(out["phases"]):
+        t, states = rec.series(f"/phases/{i}", "StateChange:state")
+        assert np.allclose(t, [p["start"] for p in phases], atol=1e-9)
+        assert [s[0].split(" ")[0] for s in states] == [p["kind"] for p in phases]
+        assert [("(" in s[0]) for s in states] == [p["limit"] is not None for p in phases]
+    summary = rec.text("/summary")
+    assert "jerk-limited" in summary
+    assert out["synchronization_fallback"] in summary
+    assert rec.value("/plan/jerk/curve", "SeriesLines:names") == ["axis 0 [m/s³]", "axis 1 [m/s³]"]
+
+
+def test_waypoints_are_marked_at_their_times_and_positions(service, renderer, tmp_path):
+    out, rec = record(service, renderer, tmp_path, "plan", WAYPOINTS)
+    assert_curves_are_the_plan(service, WAYPOINTS, out, rec)
+    waypoints = out["waypoints"]
+    assert len(waypoints) == 1
+    for quantity, key in (("position", "position"), ("velocity", "velocity")):
+        t, values = rec.scalars(f"/plan/{quantity}/waypoints")
+        assert np.array_equal(t, [w["time"] for w in waypoints])
+        assert np.array_equal(values, [w[key] for w in waypoints])
+    # the curve passes through each waypoint at its time (a phase boundary: on the grid)
+    t, position = curve(rec, "position")
+    for w in waypoints:
+        k = int(np.argmin(np.abs(t - w["time"])))
+        assert abs(t[k] - w["time"]) < 2e-9
+        assert np.allclose(position[k], w["position"], atol=1e-9)
+    space = np.asarray(rec.value("/space/waypoints", "Points3D:positions"))
+    assert close32(space[:, :2], [w["position"] for w in waypoints])
+    assert rec.value("/space/waypoints", "Points3D:labels") == ["w0 3.5 s"]
+    assert "Waypoints" in rec.text("/summary")
+
+
+def test_overshoot_and_position_limits(service, renderer, tmp_path):
+    body = {"current_position": [0.0], "target_position": [0.0], "current_velocity": [1.0],
+            "max_velocity": 1.0, "max_acceleration": 1.0,
+            "position_limits": {"min": [-1], "max": [0.6]}}  # fmt: skip
+    out, rec = record(service, renderer, tmp_path, "plan", body)
+    assert out["overshoot"] == [True] and out["position_extrema"] == [[0.0, 0.5]]
+    assert_curves_are_the_plan(service, body, out, rec)
+    _, limits = rec.scalars("/plan/position/limits")
+    assert np.nanmin(limits, axis=0).tolist() == [-1.0, 0.6]
+    assert np.nanmax(limits, axis=0).tolist() == [-1.0, 0.6]
+    t, extreme = rec.scalars("/plan/position/overshoot")
+    assert t.tolist() == [pytest.approx(1.0, abs=1e-9)]  # v0²/2a away, after v0/a
+    assert extreme.tolist() == [[pytest.approx(0.5, abs=1e-12)]]
+    assert "overshoot" in rec.text("/summary")
+
+
+def test_plan_between_locations_shows_the_crane_moving_in_the_rack(service, renderer, tmp_path):
+    _, rec = record(service, renderer, tmp_path, "plan", CRANE_MOVE)
+    structure = service.get("/warehouse").json()["structure"]
+    centers = rec.value("/warehouse/rack", "Boxes3D:centers")
+    assert close32(centers, [b["position"] for b in structure])
+    t, travel = curve(rec, "position")
+    tm, translations = rec.series("/warehouse/crane/mast", "Transform3D:translation")
+    assert np.array_equal(tm, t)  # the crane moves on the dense grid, not the 41 samples
+    assert close32([v[0][0] for v in translations], travel[:, 0])  # the mast follows travel
+    _, carriage = rec.series("/warehouse/crane/carriage", "Transform3D:translation")
+    z = np.array([v[0][2] for v in carriage])
+    assert np.allclose(z - travel[:, 1], z[0] - travel[0, 1], atol=1e-5)  # the carriage: lift
+    assert rec.value("/plan/position/curve", "SeriesLines:names") == [
+        "travel [m]", "lift [m]", "fork [m]"
+    ]  # fmt: skip
+    for part in ("mast", "carriage", "fork", "camera"):  # solid, each its own colour
+        assert rec.value(f"/warehouse/crane/{part}", "Boxes3D:fill_mode") == [3]
+    colors = {rec.value(f"/warehouse/crane/{p}", "Boxes3D:colors")[0] for p in
+              ("mast", "carriage", "fork", "camera")}  # fmt: skip
+    assert len(colors) == 4
+    assert "/warehouse/crane/camera/marker" in rec.entities
+    assert not any(e.startswith("/space") for e in rec.entities)  # no view shows it
+
+
+def test_crane_first_contact_is_marked_in_3d_on_the_time_axis_and_in_the_summary(
+    service, renderer, tmp_path
+):
+    out, rec = record(service, renderer, tmp_path, "plan", FORK_IN_RACK)
+    cl = out["clearance"]
+    assert (cl["first_contact_part"], cl["first_contact_structure"]) == (
+        "fork", "left/upright_3_front"
+    )  # fmt: skip
+    when = cl["first_contact_time"]
+    structure = {b["name"]: b for b in service.get("/warehouse").json()["structure"]}
+    upright = structure["left/upright_3_front"]
+    assert close32(
+        rec.value("/warehouse/contact/structure", "Boxes3D:centers"), [upright["position"]]
+    )
+    label = rec.value("/warehouse/contact/part", "Points3D:labels")[0]
+    assert "fork" in label and "left/upright_3_front" in label and f"{when:.3g}" in label
+    # the fork's box at that instant: the crane's kinematics at the planned position
+    at = planned_at(service, FORK_IN_RACK, np.array([when]))["position"]
+    fork = np.asarray(rec.value("/warehouse/contact/part", "Boxes3D:centers"))[0]
+    assert fork[0] == pytest.approx(at[0][0], abs=1e-5) and fork[1] == pytest.approx(1.4, abs=1e-5)
+    for quantity in ("position", "velocity", "acceleration"):
+        t, line = rec.scalars(f"/plan/{quantity}/contact")
+        assert np.allclose(t[:2], when, atol=1e-9) and np.isnan(line[2, 0])
+    summary = rec.text("/summary")
+    assert "clearance: first contact" in summary and "fork × left/upright_3_front" in summary
+
+
+def test_compare_n_family_colours_every_axis_and_n_apart(service, renderer, tmp_path):
+    body = {"current_position": [0, 0], "target_position": [1, 2], "duration": 1.0, "n": 2.0,
+            "compare_n": [2, 3]}  # fmt: skip
+    _, rec = record(service, renderer, tmp_path, "plan", body)
+    for quantity in ("position", "velocity", "acceleration"):
+        names = rec.value(f"/family/{quantity}", "SeriesLines:names")
+        colors = rec.value(f"/family/{quantity}", "SeriesLines:colors")
+        assert names == ["axis 0, n = 2", "axis 1, n = 2", "axis 0, n = 3", "axis 1, n = 3"]
+        assert len(set(colors)) == len(colors) == 4
+    one = dict(body, current_position=[0], target_position=[1], compare_n=[2])
+    _, rec = record(service, renderer, tmp_path, "plan", one)
+    assert rec.value("/family/position", "SeriesLines:colors") != rec.value(
+        "/plan/position/curve", "SeriesLines:colors"
+    )  # the family's one member is not mistaken for the plan
+
+
+def test_plan_recording_compare_n_family(service, renderer, tmp_path):
+    body = {"current_position": [0.0], "target_position": [1.0], "duration": 1.0, "n": 2.0,
+            "compare_n": [2, 3, 4, 5, 6, 7, 8, 9, 10]}  # fmt: skip
+    out, rec = record(service, renderer, tmp_path, "plan", body)
+    alternatives = out["alternatives"]
+    _, positions = rec.scalars("/family/position")
+    _, velocities = rec.scalars("/family/velocity")
+    _, accelerations = rec.scalars("/family/acceleration")
+    names = rec.value("/family/position", "SeriesLines:names")
+    assert positions.shape[1] == len(names) == len(alternatives) == 9
+    for j, alt in enumerate(alternatives):
+        pos, vel, acc = positions[:, j], velocities[:, j], accelerations[:, j]
+        assert names[j] == f"axis 0, n = {alt['n']:.4g}"
+        assert pos[0] == 0.0 and pos[-1] == pytest.approx(1.0, abs=1e-12)
+        assert vel.max() == pytest.approx(alt["peak_velocity"][0], rel=1e-9)  # eq 16
+        assert acc.max() == pytest.approx(alt["peak_acceleration"][0], rel=1e-9)  # eq 33
+    assert "/space/path" not in rec.entities  # one axis: no axis-space view
+    assert "compare_n family" in rec.text("/summary")
+
+
+@pytest.mark.parametrize(
+    ("body", "layout"),
+    [(BASE, "plan+space"), (JERK, "plan+jerk+space"), (CRANE_MOVE, "plan+crane"),
+     ({"current_position": [0], "target_position": [1], "duration": 1, "n": 2,
+       "compare_n": [2, 3]}, "plan+family")],
+)  # fmt: skip
+def test_plan_layouts_follow_the_response(service, body, layout):
+    _, job = job_for(service, "plan", body)
+    assert layouts.key("plan", job.response) == layout
+    assert layout in layouts.names()
+
+
+def test_request_document_is_the_body(service, renderer, tmp_path):
+    _, rec = record(service, renderer, tmp_path, "plan", PLAN_3)
+    assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN_3}

@@ -1,20 +1,21 @@
 """``/cycle-time``: the rack face, the I/O and FEM 9.851 points, the jobs, the crane doing them.
 
-Entities: ``/rack`` (a frame scaled to unit size and centred, so that the blueprint's fixed
-camera frames any rack) with ``/rack/face``, ``/rack/io``, ``/rack/fem`` (P1, P2 and the dual
-cycle through them), ``/rack/jobs`` (each job's path, a labelled point on its first location),
-``/rack/crane`` and ``/rack/mast`` moving on ``t``; ``/crane/position`` (x and z over ``t``),
-``/crane/events`` (each leg and handling as it starts), ``/jobs/cycle_time`` (a bar chart).
+Entities: ``/rack/face/...`` (a 2D view of the face, :mod:`.rack_face`: outline, bays and
+levels or a metric grid, I/O, P1, P2 and the FEM dual cycle, the jobs' paths, the crane and its
+mast moving on ``t``); ``/crane/position`` (x and z over ``t``), ``/crane/events`` (each leg
+and handling as it starts), ``/jobs/chart`` (the jobs' cycle times as labelled bars in the
+colours of their paths, :mod:`.bars`).
 
 The crane runs the jobs back to back (or, without jobs, the FEM single cycles through P1 and
 P2 and then the dual cycle), both axes at once on their time-optimal profiles with the limits
-the response says were used, pausing ``load_unload_time`` for each pick-up and deposit.
+the response says were used, pausing ``load_unload_time`` for each pick-up and deposit. With
+``warehouse: true`` the face shows the configured warehouse's bays and levels
+(``RenderContext.warehouse``, whose face the response's rack is).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -23,99 +24,48 @@ from core.asrs.cycle_time import AxisTravel
 from core.motion import trapezoid
 from schemas.cycle_time import CycleTimeResponse
 from service.recording.render import components as c
-from service.recording.render import palette
+from service.recording.render import palette, rack_face
+from service.recording.render.bars import draw_bars
 from service.recording.render.documents import g, log_summary
 from service.recording.render.writer import Recording
 
 #: Samples of the whole crane animation (split over the legs).
 CRANE_SAMPLES = 4_000
-#: Job paths are labelled in the 3D view when there are at most this many.
-MAX_JOB_LABELS = 6
 
 Point = tuple[float, float]
 Cycle = tuple[str, list[Point]]  # a name and its stops: I/O, location(s), I/O
 
 
 def draw(rec: Recording, job: Any, ctx: Any) -> None:
-    """The rack face, its points and jobs, and the crane animated through the cycles."""
+    """The rack face, its points and jobs, the crane animated through the cycles, the bars."""
     out: CycleTimeResponse = job.response
     L, H = out.rack.length, out.rack.height
-    size = max(L, H)
     io = tuple(out.jobs[0].path[0]) if out.jobs else (0.0, 0.0)
     p1, p2 = tuple(out.fem_9851.p1), tuple(out.fem_9851.p2)
-    rec.static("/", c.view_coordinates_z_up())
-    rec.static("rack", c.transform3d([-L / (2 * size), 0.0, -H / (2 * size)], scale=1.0 / size))
-    corners = [[0, 0, 0], [L, 0, 0], [L, 0, H], [0, 0, H]]
-    rec.static(
-        "rack/face",
-        c.mesh3d(corners, [[0, 1, 2], [0, 2, 3]], albedo=palette.RACK_FACE),
-        c.line_strips3d(
-            [[*corners, corners[0]]], line_colors=[palette.RACK_EDGE], radii=[size * 0.002]
-        ),
-    )
-    rec.static(
-        "rack/io",
-        c.points3d([_xyz(io)], labels=["I/O"], radii=[size * 0.008], point_colors=[palette.LIGHT]),
-    )
-    rec.static(
-        "rack/fem",
-        c.points3d(
-            [_xyz(p1), _xyz(p2)],
-            labels=["P1 = (L/5, 2H/3)", "P2 = (2L/3, H/5)"],
-            radii=[size * 0.007],
-            point_colors=[palette.FEM],
-        ),
-        c.line_strips3d(  # the FEM 9.851 dual cycle I/O -> P1 -> P2 -> I/O
-            [[_xyz(io), _xyz(p1), _xyz(p2), _xyz(io)]],
-            line_colors=[palette.FEM],
-            radii=[size * 0.002],
-        ),
-    )
+    warehouse = ctx.warehouse if job.request.warehouse else None
+    rack_face.draw_face(rec, L, H, io, (p1, p2), warehouse)
     if out.jobs:
         cycles = [(f"job {j.index} ({j.kind})", [tuple(p) for p in j.path]) for j in out.jobs]
-        _draw_jobs(rec, out, cycles, size)
+        rack_face.draw_jobs(rec, [stops for _, stops in cycles])
+        draw_bars(
+            rec,
+            "jobs/chart",
+            [j.cycle_time for j in out.jobs],
+            [f"job {j.index} ({j.kind})" for j in out.jobs],
+            [palette.axis(i) for i in range(len(out.jobs))],
+            "s",
+        )
     else:
         cycles = [
             ("FEM single cycle via P1", [io, p1, io]),
             ("FEM single cycle via P2", [io, p2, io]),
             ("FEM dual cycle", [io, p1, p2, io]),
         ]
-    _draw_crane(rec, out, cycles, size)
+    _draw_crane(rec, out, cycles)
     _summary(rec, out)
 
 
-def _xyz(p: Sequence[float]) -> list[float]:
-    """A rack-face point (x, z) in 3D: the face is the plane y = 0."""
-    return [float(p[0]), 0.0, float(p[1])]
-
-
-def _draw_jobs(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle], size: float) -> None:
-    colors = [palette.axis(i) for i in range(len(cycles))]
-    # Each job's label sits on its first location (a strip's label would sit at the mean of its
-    # vertices: every path starts and ends at the I/O point, so all of them would pile up there,
-    # over the I/O and crane labels).
-    rec.static(
-        "rack/jobs",
-        c.line_strips3d(
-            [[_xyz(p) for p in stops] for _, stops in cycles],
-            line_colors=colors,
-            radii=[size * 0.003],
-        ),
-        c.points3d(
-            [_xyz(stops[1] if len(stops) > 1 else stops[0]) for _, stops in cycles],
-            point_colors=colors,
-            radii=[size * 0.005],
-            labels=[
-                f"{name}: {g(j.cycle_time, 4)} s"
-                for (name, _), j in zip(cycles, out.jobs, strict=True)
-            ],
-            show_labels=len(cycles) <= MAX_JOB_LABELS,
-        ),
-    )
-    rec.static("jobs/cycle_time", c.bar_chart([j.cycle_time for j in out.jobs]))
-
-
-def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle], size: float) -> None:
+def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle]) -> None:
     """The crane (a point on its mast) through ``cycles``, its x and z, and its events."""
     accelerations = out.max_acceleration
     x_axis = AxisTravel(
@@ -125,19 +75,7 @@ def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle], siz
         out.max_velocity.vertical, accelerations.vertical if accelerations else math.inf
     )
     t, x, z, ev_t, ev_text = _crane_motion(cycles, out.load_unload_time, x_axis, z_axis)
-    zero = np.zeros_like(x)
-    rec.static(
-        "rack/crane",
-        c.points3d(radii=[size * 0.012], point_colors=[palette.NOW], labels=["crane"]),
-    )
-    rec.columns("rack/crane", t, c.positions_column(np.c_[x, zero, z]))
-    # The mast: a thin full-height box moving with the crane (one vectorised column).
-    H = out.rack.height
-    rec.static(
-        "rack/mast",
-        c.boxes3d([[size * 0.002, size * 0.002, H / 2]], box_colors=[palette.NOW], solid=True),
-    )
-    rec.columns("rack/mast", t, c.box_centers_column(np.c_[x, zero, np.full_like(x, H / 2)]))
+    rack_face.draw_crane(rec, t, x, z, out.rack.height)
     rec.static(
         "crane/position",
         c.series_lines(["x (travel) [m]", "z (lift) [m]"], [palette.axis(0), palette.axis(1)]),
@@ -239,26 +177,20 @@ def _crane_motion(
 
 
 def _summary(rec: Recording, out: CycleTimeResponse) -> None:
+    """The results first (single and dual command, throughput, FEM), then the model's terms:
+    ten rows, which fit the panel."""
     thr, fem = out.throughput_per_hour, out.fem_9851
     rows = [
-        ("model", out.model),
-        ("rack L × H [m]", f"{g(out.rack.length)} × {g(out.rack.height)}"),
-        ("t_horizontal = L/v_x [s] (eq 8)", g(out.t_horizontal)),
-        ("t_vertical = H/v_z [s] (eq 8)", g(out.t_vertical)),
-        ("T [s], Q (eq 12)", f"{g(out.T)}, {g(out.Q)}"),
-        ("expected one-way E [s]", g(out.expected_one_way)),
-        ("single command [s]", g(out.single_command)),
-        ("dual command [s]", g(out.dual_command)),
-        ("travel between E(TB) [s]", g(out.travel_between)),
+        ("single / dual command [s]", f"**{g(out.single_command)} / {g(out.dual_command)}**"),
         ("throughput single / dual [1/h]", f"{g(thr.single)} / {g(thr.dual)}"),
         ("FEM 9.851 single / dual [s]", f"{g(fem.single)} / {g(fem.dual)}"),
+        ("model", out.model),
+        ("rack L × H [m]", f"{g(out.rack.length)} × {g(out.rack.height)}"),
+        ("t_x = L/v_x, t_z = H/v_z [s] (eq 8)", f"{g(out.t_horizontal)}, {g(out.t_vertical)}"),
+        ("T [s], Q (eq 12)", f"{g(out.T)}, {g(out.Q)}"),
+        ("E, E(TB) [s]", f"{g(out.expected_one_way)}, {g(out.travel_between)}"),
         ("load/unload time T_LU [s]", g(out.load_unload_time)),
     ]
     if out.jobs:
-        rows.append(("jobs, total time [s]", f"{len(out.jobs)}, {g(out.jobs_total_time)}"))
-    extra = (
-        "The 3D view shows the rack face from the aisle (x along the aisle, z up, I/O point at "
-        "the lower left). Play the `t` timeline to see the crane "
-        + ("do the jobs in order." if out.jobs else "run the FEM 9.851 reference cycles.")
-    )
-    log_summary(rec, "Stacker-crane cycle times", rows, extra)
+        rows.append(("jobs, total time [s]", f"{len(out.jobs)}, **{g(out.jobs_total_time)}**"))
+    log_summary(rec, "Stacker-crane cycle times", rows, level=4)

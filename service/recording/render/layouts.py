@@ -91,31 +91,30 @@ def _documents(*first: rrb.View) -> rrb.Tabs:
 
 
 def _cycle_time(jobs: bool) -> rrb.Blueprint:
+    """Left: the rack face (2D, fitted to its panel) over the crane's x and z; right: the
+    documents, the crane's events and the job bars."""
     right: list[Any] = [_documents(), rrb.TextLogView(origin="/crane/events", name="Crane events")]
+    shares = [5.0, 2.5]
     if jobs:
-        right.append(rrb.BarChartView(origin="/jobs/cycle_time", name="Job cycle times [s]"))
+        right.append(rrb.Spatial2DView(origin="/jobs", name="Job cycle times [s]"))
+        shares.append(3.5)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(
-                    origin="/",
-                    contents="/rack/**",
-                    name="Rack face (x along the aisle, z up; I/O at 0, 0)",
-                    eye_controls=rrb.EyeControls3D(
-                        position=[0.0, -0.9, 0.03], look_target=[0.0, 0.0, 0.0], eye_up=[0, 0, 1]
-                    ),
-                    line_grid=rrb.LineGrid3D(visible=False),  # edge-on, it would cut the face
+                rrb.Spatial2DView(
+                    origin="/rack",
+                    name="Rack face from the aisle (x →, z ↑; I/O at 0, 0; crane: red, play t)",
                 ),
                 rrb.TimeSeriesView(
                     origin="/crane", name="Crane position [m] over t", axis_x=_WHOLE_TIME
                 ),
                 row_shares=[3, 2],
             ),
-            rrb.Vertical(*right),
+            rrb.Vertical(*right, row_shares=shares),
             column_shares=[3, 2],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
 
 

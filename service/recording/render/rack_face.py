@@ -1,0 +1,140 @@
+"""The /cycle-time rack face: a 2D view of the face from the aisle, x along it, z up.
+
+A 2D view is orthographic and fits its contents to the panel (the 3D view with a fixed camera
+left 40 % of the panel to a 56 m × 12 m face). Everything is drawn under ``/rack/face``, which
+turns Rerun's y-down 2D space into the face's z up (:func:`.components2d.y_up`); positions are
+the face's own (x, z) [m].
+
+Entities under ``/rack/face``: ``outline``; ``grid`` with ``bay_labels`` and ``level_labels``
+(the configured warehouse's bays and levels with ``warehouse: true``, else a metric grid with
+its metres); ``io`` (the I/O point, its label beside it, left of the face, clear of the bay
+numbers); ``fem`` (P1, P2 and the FEM 9.851 dual cycle through them, labelled "P1", "P2");
+``jobs`` (each job's path in its colour, over the FEM cycle, and a mark on its first
+location: unlabelled, the job bars in the same colours say which is which); ``crane`` (a
+point on the carriage) and ``mast`` (a line from the floor to the top) moving on ``t``.
+Labels sit on the top and the right edges and left of the I/O point, so that no two share a
+place; the jobs' names are in the bar chart (:mod:`.bars`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from core.asrs.warehouse import Warehouse
+from service.recording.render import components as c
+from service.recording.render import components2d as c2
+from service.recording.render import palette
+from service.recording.render.writer import Recording
+
+Point = tuple[float, float]
+
+#: Lines of the metric grid along the longer side of a face without a warehouse.
+METRIC_LINES = 10
+
+
+def _nice_step(span: float, lines: int) -> float:
+    """[m] a 1, 2 or 5 × 10^k step giving about ``lines`` lines over ``span``."""
+    raw = max(span, 1e-9) / lines
+    base = 10.0 ** math.floor(math.log10(raw))
+    return next(s * base for s in (1.0, 2.0, 5.0, 10.0) if s * base >= raw)
+
+
+def _label(x: float) -> str:
+    return f"{x:g}"
+
+
+def draw_face(
+    rec: Recording,
+    length: float,
+    height: float,
+    io: Point,
+    fem: tuple[Point, Point],
+    warehouse: Warehouse | None,
+) -> float:
+    """The face, its grid, the I/O and FEM points; returns the scene size [m] (for radii)."""
+    size = max(length, height)
+    rec.static("rack/face", c2.y_up())
+    corners = [[0, 0], [length, 0], [length, height], [0, height], [0, 0]]
+    rec.static(
+        "rack/face/outline",
+        c2.line_strips2d([corners], line_colors=[palette.RACK_EDGE], radii=[-1.5], draw_order=2),
+    )
+    if warehouse is not None:
+        xs = np.arange(warehouse.bays + 1) * warehouse.bay_width
+        zs = np.arange(warehouse.levels + 1) * warehouse.level_height
+        bays = [((i + 0.5) * warehouse.bay_width, str(i)) for i in range(warehouse.bays)]
+        levels = [((k + 0.5) * warehouse.level_height, str(k)) for k in range(warehouse.levels)]
+        titles = ("bay", "level")
+    else:
+        step = _nice_step(size, METRIC_LINES)  # square cells: the face is drawn to scale
+        xs = np.arange(0.0, length + 1e-9 * size, step)
+        zs = np.arange(0.0, height + 1e-9 * size, step)
+        bays = [(x, _label(x)) for x in xs]
+        levels = [(z, _label(z)) for z in zs]
+        titles = ("x [m]", "z [m]")
+    lines = [[[x, 0.0], [x, height]] for x in xs] + [[[0.0, z], [length, z]] for z in zs]
+    rec.static(
+        "rack/face/grid",
+        c2.line_strips2d(lines, line_colors=[palette.RACK_GRID], radii=[-0.6], draw_order=1),
+    )
+    pad = 0.035 * size
+    # the titles: "bay" centred above the bay numbers, "level" above the level numbers (the
+    # corner above the last level has no bay number: bay numbers are at the bays' centres)
+    top = [(x, height + pad) for x, _ in bays] + [(length / 2, height + 2.4 * pad)]
+    right = [(length + pad, z) for z, _ in levels] + [(length + pad, height + 2.4 * pad)]
+    rec.static(
+        "rack/face/bay_labels",
+        c2.points2d(top, radii=[0.0], labels=[t for _, t in bays] + [titles[0]],
+                    point_colors=[palette.RACK_LABEL]),
+    )  # fmt: skip
+    rec.static(
+        "rack/face/level_labels",
+        c2.points2d(right, radii=[0.0], labels=[t for _, t in levels] + [titles[1]],
+                    point_colors=[palette.RACK_LABEL]),
+    )  # fmt: skip
+    rec.static(
+        "rack/face/io",
+        c2.points2d([io], radii=[-5.0], point_colors=[palette.LIGHT], draw_order=5),
+    )
+    rec.static(
+        "rack/face/io_label",
+        c2.points2d([(io[0] - 1.5 * pad, io[1])], radii=[0.0], labels=["I/O"],
+                    point_colors=[palette.LIGHT]),
+    )  # fmt: skip
+    p1, p2 = fem
+    rec.static(
+        "rack/face/fem",
+        c2.points2d([p1, p2], labels=["P1", "P2"], radii=[-4.0], point_colors=[palette.FEM],
+                    draw_order=5),
+        c2.line_strips2d([[io, p1, p2, io]], line_colors=[palette.FEM], radii=[-1.0],
+                         draw_order=2.5),
+    )  # fmt: skip
+    return size
+
+
+def draw_jobs(rec: Recording, paths: Sequence[Sequence[Point]]) -> None:
+    """Each job's path in its colour, a mark on its first location (no label: the bars)."""
+    colors = [palette.axis(i) for i in range(len(paths))]
+    rec.static(
+        "rack/face/jobs",
+        c2.line_strips2d([list(p) for p in paths], line_colors=colors, radii=[-1.5], draw_order=3),
+        c2.points2d([p[1] if len(p) > 1 else p[0] for p in paths], point_colors=colors,
+                    radii=[-4.0], draw_order=4),
+    )  # fmt: skip
+
+
+def draw_crane(rec: Recording, t: np.ndarray, x: np.ndarray, z: np.ndarray, height: float) -> None:
+    """The crane on ``t``: a point on its carriage and its mast, floor to top."""
+    rec.static(
+        "rack/face/crane", c2.points2d(radii=[-6.0], point_colors=[palette.NOW], draw_order=7)
+    )
+    rec.columns("rack/face/crane", t, c2.positions2d_column(np.c_[x, z]))
+    rec.static(
+        "rack/face/mast",
+        c2.line_strips2d([[[0.0, 0.0], [0.0, height]]], line_colors=[palette.NOW],
+                         radii=[-2.0], draw_order=6),
+    )  # fmt: skip
+    rec.columns("rack/face/mast", t, c.translation_column(np.c_[x, 0 * x, 0 * x]))

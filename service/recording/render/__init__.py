@@ -162,7 +162,7 @@ class Renderer:
         if draw is None:
             return layouts.DOCUMENTS, None
         try:
-            layout = layouts.key(job.endpoint, job.response)
+            layout = layouts.key(job.endpoint, job.response, job.request)
             draw(rec, job, self.context)
         except Exception as exc:  # the visuals fail alone: the documents are written
             log.exception("visuals of %s recording %s failed", job.endpoint, job.id)

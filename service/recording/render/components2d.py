@@ -111,13 +111,16 @@ def boxes2d(
     )
 
 
-def arrows2d(origins: Any, vectors: Any, color: Color, radii=None) -> Components:
+def arrows2d(
+    origins: Any, vectors: Any, color: Color, radii=None, draw_order: float | None = None
+) -> Components:
     return _components(
         rr.Arrows2D,
         origins=vec2(origins),
         vectors=vec2(vectors),
         colors=colors([color]),
         radii=None if radii is None else floats(radii),
+        draw_order=_order(draw_order),
     )
 
 

@@ -1,10 +1,15 @@
 """``/distance``: the bodies, the witness points, the segment between them, the distance.
 
 Entities: ``/distance/a`` and ``/distance/b`` (a pair), or ``/distance/a``,
-``/distance/obstacles`` (grey, labelled with index and distance), ``/distance/nearest``
-(orange) and ``/distance/all_segments`` (grey, to the other listed obstacles) for a scene;
+``/distance/obstacles`` (grey: every obstacle but the nearest), ``/distance/nearest`` (the
+nearest, orange, drawn once: a grey copy at the same place hid it) and
+``/distance/all_segments`` (grey, to the other listed obstacles) for a scene;
 ``/distance/witnesses`` and ``/distance/segment`` (labelled with the distance) of the pair or
 of the nearest obstacle, and ``/distance/penetration`` (normal × depth) when they overlap.
+
+Labels are few and short, above each body (``shapes.label_points``): "a", "#i" for obstacle
+``i``; its kind and distance are in the Summary's table, the witnesses' colours in the README.
+Five long labels at the bodies' centres piled up where the bodies touch.
 """
 
 from __future__ import annotations
@@ -50,27 +55,28 @@ def _pair(rec: Recording, a: Body, b: Body, out: DistancePairResponse) -> None:
         ("distance [m]", g(out.distance, 9)),
         ("colliding", str(out.colliding)),
         ("penetration depth [m]", g(out.penetration_depth, 9)),
-        ("witness a [m]", vec(out.witness_a)),
-        ("witness b [m]", vec(out.witness_b)),
+        ("witness a [m] (red)", vec(out.witness_a)),
+        ("witness b [m] (green)", vec(out.witness_b)),
         ("normal a→b", vec(out.normal)),
         ("iterations, status", f"{out.iterations}, {out.status}"),
     ]
-    log_summary(rec, f"Distance: {a.shape.kind} vs {b.shape.kind}", rows)
+    log_summary(rec, f"Distance: {a.shape.kind} vs {b.shape.kind}", rows, level=4)
 
 
 def _scene(rec: Recording, request: DistanceRequest, out: DistanceSceneResponse) -> None:
     a, obstacles = request.a, request.obstacles or []
     nearest = out.nearest
     by_index = {r.index: r for r in out.results}
-    posed = shapes.draw_bodies(rec, "distance/a", [a], [_label("a", a)], palette.A)
-    labels = [
-        f"#{i} {o.shape.kind}"
-        + (f": {g(by_index[i].distance, 4)} m" if i in by_index else "")
-        + (" (nearest)" if i == nearest else "")
-        for i, o in enumerate(obstacles)
-    ]
-    posed += shapes.draw_bodies(rec, "distance/obstacles", obstacles, labels, palette.OBSTACLE)
-    shapes.draw_bodies(rec, "distance/nearest", [obstacles[nearest]], [""], palette.B)
+    posed = shapes.draw_bodies(rec, "distance/a", [a], ["a"], palette.A)
+    rest = [i for i in range(len(obstacles)) if i != nearest]
+    if rest:
+        posed += shapes.draw_bodies(
+            rec, "distance/obstacles", [obstacles[i] for i in rest], [f"#{i}" for i in rest],
+            palette.OBSTACLE,
+        )  # fmt: skip
+    posed += shapes.draw_bodies(
+        rec, "distance/nearest", [obstacles[nearest]], [f"#{nearest} nearest"], palette.B
+    )
     size = shapes.scale(posed)
     others = [r for r in out.results if r.index != nearest]
     if others:
@@ -86,19 +92,22 @@ def _scene(rec: Recording, request: DistanceRequest, out: DistanceSceneResponse)
         _witnesses(rec, by_index[nearest], size)
     rows = [
         ("obstacles", str(len(obstacles))),
-        ("nearest (index)", str(nearest)),
+        ("nearest (index), orange", f"#{nearest}: witnesses red on a, green on it"),
         ("min distance [m]", g(out.min_distance, 9)),
         ("listed results", str(len(out.results))),
         ("max_distance [m]", str(request.max_distance)),
     ]
     closest = sorted(out.results, key=lambda r: (r.distance, -r.penetration_depth))
-    extra = "## Closest listed obstacles\n\n| index | kind | distance [m] | colliding | status |\n"
+    extra = "**Closest listed obstacles** (labelled #index in 3D)\n\n"
+    extra += "| index | kind | distance [m] | colliding | status |\n"
     extra += "|---|---|---|---|---|\n" + "".join(
         f"| {r.index} | {obstacles[r.index].shape.kind} | {g(r.distance)} "
         f"| {r.colliding} | {r.status} |\n"
         for r in closest[:SUMMARY_OBSTACLES]
     )
-    log_summary(rec, f"Distance: {a.shape.kind} vs a scene of {len(obstacles)}", rows, extra)
+    log_summary(
+        rec, f"Distance: {a.shape.kind} vs a scene of {len(obstacles)}", rows, extra, level=4
+    )
 
 
 def _witnesses(rec: Recording, result: PairResult, size: float) -> None:
@@ -108,7 +117,6 @@ def _witnesses(rec: Recording, result: PairResult, size: float) -> None:
         "distance/witnesses",
         c.points3d(
             [wa, wb],
-            labels=["witness a", "witness b"],
             point_colors=list(palette.WITNESSES),
             radii=[size * 0.012],
         ),
@@ -131,7 +139,6 @@ def _witnesses(rec: Recording, result: PairResult, size: float) -> None:
             c.arrows3d(
                 [wa],
                 [depth * np.asarray(result.normal, dtype=np.float64)],
-                palette.NORMAL,
-                labels=[f"normal × depth {g(depth)} m"],
+                palette.NORMAL,  # unlabelled: the segment's label gives the depth
             ),
         )

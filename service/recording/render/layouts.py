@@ -47,8 +47,9 @@ _WHOLE_TIME = rrb.archetypes.TimeAxis(
 )
 
 
-def key(endpoint: str, response: Any) -> str:
-    """Which layout fits the recording of ``response`` (a validated response model)."""
+def key(endpoint: str, response: Any, request: Any = None) -> str:
+    """Which layout fits the recording of ``response`` (a validated response model) to
+    ``request`` (a planar /simulate is drawn in 2D: its plane is the request's)."""
     if endpoint == "cycle-time":
         return "cycle-time+jobs" if response.jobs else "cycle-time"
     if endpoint == "plan":
@@ -58,6 +59,8 @@ def key(endpoint: str, response: Any) -> str:
         elif 2 <= len(response.axis_durations) <= 3:
             where = "space"
         return _plan_key(response.samples.jerk is not None, bool(response.alternatives), where)
+    if endpoint == "simulate" and getattr(request, "plane", None):
+        return f"simulate+{request.plane}"
     if endpoint in ("distance", "simulate"):
         return endpoint
     return DOCUMENTS
@@ -192,16 +195,35 @@ def _distance() -> rrb.Blueprint:
     )
 
 
-def _simulate() -> rrb.Blueprint:
+def _simulate(plane: str | None = None) -> rrb.Blueprint:
+    """The scene (3D, or for a planar request 2D seen along the locked axis) beside the
+    documents and the contacts."""
+    if plane is None:
+        scene: Any = rrb.Spatial3DView(origin="/sim", name="Body, obstacles, path, contacts")
+    else:
+        a, b = sim2d_axes(plane)
+        along = ({"x", "y", "z"} - {a, b}).pop()
+        scene = rrb.Spatial2DView(
+            origin="/sim2d", name=f"Seen along {along} (play t): {a} →, {b} ↑; contacts red"
+        )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/sim", name="Body, obstacles, path, contacts"),
-            rrb.Vertical(_documents(), rrb.TextLogView(origin="/sim/events", name="Contacts")),
+            scene,
+            rrb.Vertical(
+                _documents(),
+                rrb.TextLogView(origin="/sim/events", name="Contacts"),
+                row_shares=[3, 1],
+            ),
             column_shares=[3, 1],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
+
+
+def sim2d_axes(plane: str) -> tuple[str, str]:
+    """The two free axes of ``plane`` ("xy" → x, y), as the 2D view shows them."""
+    return plane[0], plane[1]
 
 
 def _documents_only() -> rrb.Blueprint:
@@ -220,5 +242,6 @@ _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     },
     "distance": _distance,
     "simulate": _simulate,
+    **{f"simulate+{p}": functools.partial(_simulate, p) for p in ("xy", "xz", "yz")},
     DOCUMENTS: _documents_only,
 }

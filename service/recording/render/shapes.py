@@ -77,7 +77,7 @@ def draw_bodies(
     Entities: ``spheres``, ``boxes``, ``capsules``, ``cylinders`` (batched, one instance per
     body), ``meshes`` (all mesh bodies in one mesh), ``degenerate`` and ``degenerate_points``
     (a hull that is a segment or a point), and ``labels`` (a point at each body's position)
-    when any label is not empty.
+    when any label is not empty, above each body (:func:`label_points`).
     """
     posed = core_bodies(bodies, path)
     groups: dict[str | None, list[int]] = {}
@@ -116,7 +116,7 @@ def draw_bodies(
         rec.static(
             f"{path}/labels",
             c.points3d(
-                np.array([b.position for b in posed]),
+                label_points(posed),
                 labels=list(labels),
                 show_labels=len(bodies) <= MAX_LABELS,
                 radii=[0.0],
@@ -124,6 +124,17 @@ def draw_bodies(
             ),
         )
     return posed
+
+
+def label_points(bodies: Sequence[geo.Body]) -> np.ndarray:
+    """[m] where each body's label goes: above the top of its bounding box, at its (x, y)
+    centre. A label drawn at a body's centre sat on the labels of the bodies around it (an
+    obstacle the body overlaps has its centre next to the body's own)."""
+    points = []
+    for b in bodies:
+        lo, hi = b.aabb()
+        points.append([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.05 * np.max(hi - lo)])
+    return np.array(points).reshape(-1, 3)
 
 
 def world_points(body: geo.Body) -> np.ndarray:

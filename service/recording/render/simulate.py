@@ -1,9 +1,11 @@
 """``/simulate``: the body moving along its path on ``t``, the obstacles, the goal, the contacts.
 
-Entities: ``/sim/body`` (the body's shape at its own origin, moved by one translation per
-sample), ``/sim/fixed`` (grey), ``/sim/pushable_start`` (green) and ``/sim/pushable_end``
-(orange: the response has no intermediate positions), ``/sim/path`` with the start and the
-goal, ``/sim/contacts`` (points and normals) and ``/sim/events`` (a log of the contacts).
+A planar request (``plane``) is drawn in 2D, seen along its locked axis (:mod:`.sim2d`, under
+``/sim2d``); otherwise in 3D: ``/sim/body`` (the body's shape at its own origin, moved by one
+translation per sample), ``/sim/fixed`` (grey), ``/sim/pushable_start`` (green) and
+``/sim/pushable_end`` (orange: the response has no intermediate positions), ``/sim/path``
+with the start and the goal, ``/sim/contacts`` (points and normals). Both: ``/sim/events``
+(a log of the contacts).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from schemas.simulate import SimulateRequest, SimulateResponse
 from service.recording.render import components as c
-from service.recording.render import palette, shapes
+from service.recording.render import palette, shapes, sim2d
 from service.recording.render.documents import g, log_summary
 from service.recording.render.writer import Recording
 
@@ -23,6 +25,27 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
     """The guarded motion of ``job``: body, obstacles, path and contacts."""
     request: SimulateRequest = job.request
     out: SimulateResponse = job.response
+    if request.plane is not None:
+        sim2d.draw_plane(rec, request, out)
+    else:
+        _draw_3d(rec, request, out)
+    if out.contacts:
+        rec.columns(
+            "sim/events",
+            np.asarray([k.time for k in out.contacts]),
+            c.text_log_column(
+                [f"contact with obstacle #{k.obstacle} at {vec3(k.point)}" for k in out.contacts]
+            ),
+        )
+    _summary(rec, request, out, len(out.path.time))
+
+
+def vec3(p) -> str:
+    return "(" + ", ".join(g(x, 4) for x in p) + ") m"
+
+
+def _draw_3d(rec: Recording, request: SimulateRequest, out: SimulateResponse) -> None:
+    """The 3D drawing (module docstring)."""
     obstacles = request.obstacles
     t = np.asarray(out.path.time, dtype=np.float64)
     p = np.asarray(out.path.position, dtype=np.float64).reshape(-1, 3)
@@ -75,12 +98,6 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
                 palette.NORMAL,
             ),
         )
-        rec.columns(
-            "sim/events",
-            np.asarray([k.time for k in out.contacts]),
-            c.text_log_column([f"contact with obstacle #{k.obstacle}" for k in out.contacts]),
-        )
-    _summary(rec, request, out, len(t))
 
 
 def _summary(rec: Recording, request: SimulateRequest, out: SimulateResponse, samples: int):
@@ -95,10 +112,12 @@ def _summary(rec: Recording, request: SimulateRequest, out: SimulateResponse, sa
         ("contacts", str(len(out.contacts))),
         ("samples, time step [s]", f"{samples}, {g(out.time_step)}"),
     ]
+    view = "the 3D view" if request.plane is None else f"the {request.plane} plane"
     log_summary(
         rec,
         f"Guarded motion ({request.on_contact})",
         rows,
-        "Play the `t` timeline to see the body (blue) move; fixed obstacles are grey, pushable "
-        "ones green where they started and orange where they ended.",
+        f"Play `t` to see the body (blue) move in {view}; fixed obstacles grey, pushable ones "
+        "green where they started and orange where they ended; contacts red, normals magenta.",
+        level=4,
     )

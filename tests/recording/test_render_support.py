@@ -89,3 +89,44 @@ def document_json(rec: rrd.Recording, entity: str) -> dict:
 def close32(a, b) -> bool:
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     return a.shape == b.shape and np.allclose(a, b, rtol=F32, atol=F32 * max(1.0, np.abs(b).max()))
+
+
+# ---------------------------------------------------------------------------- request bodies
+
+CYCLE = {
+    "rack": {"length": 100.0, "height": 30.0},
+    "max_velocity": {"horizontal": 3.0, "vertical": 1.0},
+    "max_acceleration": {"horizontal": 0.5, "vertical": 0.5},
+    "load_unload_time": 10.0,
+    "jobs": [
+        {"kind": "single", "location": [40.0, 12.0]},
+        {"kind": "dual", "store": [20.0, 20.0], "retrieve": [66.0, 6.0]},
+        {"kind": "single", "location": [100.0, 0.0]},
+    ],
+}
+#: The README's warehouse example (two jobs between locations of the configured warehouse).
+CYCLE_WAREHOUSE = {
+    "warehouse": True,
+    "jobs": [
+        {"kind": "single", "location": {"bay": 12, "level": 5, "side": "left"}},
+        {"kind": "dual", "store": {"bay": 3, "level": 1, "side": "right"},
+         "retrieve": {"bay": 17, "level": 6, "side": "left"}},
+    ],
+}  # fmt: skip
+#: The README's scene: a capsule among a box, a cylinder, a floor triangle and a ball it overlaps.
+SCENE = {
+    "a": {"shape": {"kind": "capsule", "radius": 0.2, "half_length": 0.5}, "position": [0, 0, 1]},
+    "obstacles": [
+        {"shape": {"kind": "box", "half_extents": [1, 1, 1]}, "position": [3, 0, 1]},
+        {"shape": {"kind": "cylinder", "radius": 0.3, "half_length": 1}, "position": [0, 2, 1]},
+        {"shape": {"kind": "polygon", "vertices": [[0, 0], [4, 0], [0, 4]]}, "position": [-2, -2]},
+        {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0.5, 0, 1]},
+    ],
+    "max_distance": 1.6,
+}
+#: The README's /simulate: the ball slides up the wall (the paper's Fig 7), in the xy plane.
+FIG_7 = {
+    "body": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0]},
+    "goal": [6, 3], "speed": 1.0, "time_step": 0.05, "plane": "xy", "on_contact": "slide",
+    "obstacles": [{"shape": {"kind": "box", "half_extents": [0.1, 5, 1]}, "position": [3, 0]}],
+}  # fmt: skip

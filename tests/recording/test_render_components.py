@@ -53,6 +53,8 @@ STATIC = [
     ("series points", c.series_points(["a", "b"], [RGB, RGBA], "diamond", 6.0),
      rr.SeriesPoints(names=["a", "b"], colors=[RGB, RGBA], markers=["diamond", "diamond"],
                      marker_sizes=[6.0, 6.0])),
+    ("series points unsized", c.series_points(["a"], [RGB], "circle"),
+     rr.SeriesPoints(names=["a"], colors=[RGB], markers=["circle"])),
     ("state configuration", c.state_configuration(["x", "y"], [RGB, RGBA]),
      rr.StateConfiguration(values=["x", "y"], colors=[RGB, RGBA])),
     ("y up", c2.y_up(), rr.Transform3D(scale=[1, -1, 1])),
@@ -80,6 +82,8 @@ COLUMNS = [
      rr.Transform3D.columns(translation=np.c_[T, T[:, :1]])),
     ("text log", c.text_log_column(["a", "b", "c"]),
      rr.TextLog.columns(text=["a", "b", "c"], level=["INFO"] * 3)),
+    ("marker sizes", c.marker_sizes_column(T), rr.SeriesPoints.columns(marker_sizes=T.reshape(-1)
+                                                                       ).partition([2] * 3)),
     ("state change", c.state_change_column(["a", "b", "c"]),
      rr.StateChange.columns(state=["a", "b", "c"])),
     ("positions 2d", c2.positions2d_column(T), rr.Points2D.columns(positions=T)),

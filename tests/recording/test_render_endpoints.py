@@ -43,12 +43,18 @@ def assert_apart(points, least: float) -> None:
 
 
 def face_labels(rec) -> tuple[np.ndarray, list[str]]:
-    """Every label anchor on the rack face and its text."""
+    """Every label anchor on the rack face and its text (unlabelled points left out)."""
     points, texts = [], []
-    for entity in ("bay_labels", "level_labels", "io_label", "fem"):
-        points.extend(rec.value(f"/rack/face/{entity}", "Points2D:positions"))
-        texts.extend(rec.value(f"/rack/face/{entity}", "Points2D:labels"))
-    return np.asarray(points), texts
+    for entity in ("labels", "fem"):
+        for p, text in zip(
+            rec.value(f"/rack/face/{entity}", "Points2D:positions"),
+            rec.value(f"/rack/face/{entity}", "Points2D:labels"),
+            strict=True,
+        ):
+            if text:
+                points.append(p)
+                texts.append(text)
+    return np.asarray(points), texts  # fmt: skip
 
 
 @pytest.mark.parametrize("accelerations", [True, False], ids=["acceleration", "constant-v"])
@@ -58,10 +64,10 @@ def test_cycle_time_recording(service, renderer, tmp_path, accelerations):
         body.pop("max_acceleration")
     out, rec = record(service, renderer, tmp_path, "cycle-time", body)
 
-    for entity in ("/request", "/response", "/summary", "/rack/face/outline", "/rack/face/grid",
-                   "/rack/face/io", "/rack/face/fem", "/rack/face/jobs", "/rack/face/crane",
-                   "/rack/face/mast", "/crane/position", "/crane/events", "/jobs/chart/bars",
-                   "/jobs/chart/labels"):  # fmt: skip
+    for entity in ("/request", "/response", "/summary", "/rack/face/lines", "/rack/face/labels",
+                   "/rack/face/fem", "/rack/face/jobs", "/rack/face/crane", "/rack/face/mast",
+                   "/crane/position", "/crane/events", "/jobs/chart/bars",
+                   "/jobs/chart/fill"):  # fmt: skip
         assert entity in rec.entities, entity
     requested = document_json(rec, "/request")
     assert {k: requested[k] for k in body} == body
@@ -73,10 +79,11 @@ def test_cycle_time_recording(service, renderer, tmp_path, accelerations):
     # the face in its own (x, z), turned z-up for Rerun's y-down 2D view
     assert rec.value("/rack/face", "Transform3D:scale") == [[1.0, -1.0, 1.0]]
     L, H = out["rack"]["length"], out["rack"]["height"]
-    outline = rec.value("/rack/face/outline", "LineStrips2D:strips")[0]
+    outline = rec.value("/rack/face/lines", "LineStrips2D:strips")[0]
     assert close32(outline, [[0, 0], [L, 0], [L, H], [0, H], [0, 0]])
     p1, p2 = out["fem_9851"]["p1"], out["fem_9851"]["p2"]
-    assert close32(rec.value("/rack/face/fem", "Points2D:positions"), [p1, p2])
+    assert close32(rec.value("/rack/face/fem", "Points2D:positions"), [[0, 0], p1, p2])
+    assert rec.value("/rack/face/fem", "Points2D:labels") == ["", "P1", "P2"]
     strips = rec.value("/rack/face/jobs", "LineStrips2D:strips")
     assert len(strips) == len(out["jobs"])
     for strip, job in zip(strips, out["jobs"], strict=True):
@@ -99,7 +106,7 @@ def test_cycle_time_recording(service, renderer, tmp_path, accelerations):
     assert rec.value("/jobs/chart/bars", "Boxes2D:colors") == rec.value(
         "/rack/face/jobs", "LineStrips2D:colors"
     )
-    labels = rec.value("/jobs/chart/labels", "Points2D:labels")
+    labels = rec.value("/jobs/chart/bars", "Points2D:labels")
     for label, job in zip(labels, out["jobs"], strict=True):
         assert label == f"job {job['index']} ({job['kind']})\n{job['cycle_time']:.4g} s"
 
@@ -143,15 +150,15 @@ def test_cycle_time_of_the_warehouse_shows_its_bays_and_levels(service, renderer
     t, _ = rec.scalars("/crane/position")
     assert out["model"] == "acceleration-aware"
     assert t[-1] == pytest.approx(out["jobs_total_time"], rel=1e-9)
-    grid = rec.value("/rack/face/grid", "LineStrips2D:strips")
+    grid = rec.value("/rack/face/lines", "LineStrips2D:strips")[1:]  # after the outline
     verticals = sorted({round(s[0][0], 6) for s in grid if s[0][0] == s[1][0]})
     horizontals = sorted({round(s[0][1], 6) for s in grid if s[0][1] == s[1][1]})
     assert np.allclose(verticals, np.arange(wh.bays + 1) * wh.bay_width, atol=1e-5)
     assert np.allclose(horizontals, np.arange(wh.levels + 1) * wh.level_height, atol=1e-5)
-    bays = rec.value("/rack/face/bay_labels", "Points2D:labels")
-    levels = rec.value("/rack/face/level_labels", "Points2D:labels")
-    assert bays == [str(i) for i in range(wh.bays)] + ["bay"]
-    assert levels == [str(k) for k in range(wh.levels)] + ["level"]
+    texts = rec.value("/rack/face/labels", "Points2D:labels")
+    bays = [str(i) for i in range(wh.bays)] + ["bay"]
+    levels = [str(k) for k in range(wh.levels)] + ["level"]
+    assert texts == [*bays, *levels, "I/O"]
     points, _ = face_labels(rec)
     assert_apart(points, 0.02 * out["rack"]["length"])
 
@@ -180,13 +187,17 @@ def test_planar_simulate_is_drawn_in_2d_seen_along_the_locked_axis(service, rend
     end = np.asarray(rec.value("/sim2d/scene/pushable_end", "LineStrips2D:strips")[0])
     assert close32(end[:-1].mean(axis=0), out["obstacle_positions"][1][:2])
     # the contact: the point on the wall, the surface normal out of it, where the slide began
-    contacts = rec.value("/sim2d/scene/contacts", "Points2D:positions")
-    assert close32(contacts, [c["point"][:2] for c in out["contacts"]])
+    marks = rec.value("/sim2d/scene/marks", "Points2D:positions")
+    labels = rec.value("/sim2d/scene/marks", "Points2D:labels")
+    assert labels[:3] == ["start", "goal", "contact #0 at 2.7 s"]
+    assert close32(marks[:2], [path[0, :2], FIG_7["goal"]])
+    assert close32(marks[3:], [c["point"][:2] for c in out["contacts"]])  # unlabelled, red
     normal = np.asarray(rec.value("/sim2d/scene/normals", "Arrows2D:vectors"))[0]
     assert normal[0] < 0 and abs(normal[1]) < 1e-6  # out of the wall, toward the ball
-    ghost = np.asarray(rec.value("/sim2d/scene/at_contact", "LineStrips2D:strips")[0])
+    # where the slide began: the body's outline at the first contact, touching the wall
+    ghost = np.asarray(rec.value("/sim2d/scene/path", "LineStrips2D:strips")[1])
     assert ghost[:, 0].max() == pytest.approx(out["contacts"][0]["point"][0], abs=0.02)
-    assert rec.value("/sim2d/scene/contact_label", "Points2D:labels") == ["contact #0 at 2.7 s"]
+    assert_apart(np.asarray(marks)[:3], 0.1)
     assert out["reason"] in rec.text("/summary")
 
 

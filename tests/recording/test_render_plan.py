@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from service.recording.render import layouts
+from service.recording.render.plan import ANIMATION_FRAMES
+from service.recording.render.plan_marks import DASHES
 from service.recording.render.plan_profile import DENSE_SAMPLES
 from tests.recording.test_render_support import (
     answer,
@@ -40,9 +42,36 @@ FORK_IN_RACK = {"current_position": [7, 1.5, 1.4], "target_position": [18.2, 1.5
                 "clearance": True}  # fmt: skip
 
 
+def axes_of(rec, quantity: str) -> int:
+    """The axis series of ``quantity``'s entity (the limit lines come after them): the ones
+    named with the quantity's unit."""
+    names = rec.value(f"/plan/{quantity}/curve", "SeriesLines:names")
+    return sum(n.endswith(f"[{UNITS[quantity]}]") for n in names)
+
+
+def sample_marks(rec, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, values (k, m))`` of the rows of ``quantity``'s curve that carry a marker."""
+    t, values = rec.scalars(f"/plan/{quantity}/curve")
+    _, sizes = rec.series(f"/plan/{quantity}/curve", "SeriesPoints:marker_sizes")
+    marked = np.array([s[0] > 0 for s in sizes])
+    return t[marked], values[marked][:, : axes_of(rec, quantity)]
+
+
 def curve(rec, quantity: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(t (k,), values (k, m))`` of the dense curve of ``quantity``."""
-    return rec.scalars(f"/plan/{quantity}/curve")
+    """``(t (k,), values (k, m))`` of the axes' curves of ``quantity``, without the sample
+    rows (the curve is drawn through both: the samples lie on it)."""
+    t, values = rec.scalars(f"/plan/{quantity}/curve")
+    _, sizes = rec.series(f"/plan/{quantity}/curve", "SeriesPoints:marker_sizes")
+    profile = np.array([s[0] == 0 for s in sizes])
+    return t[profile], values[profile][:, : axes_of(rec, quantity)]
+
+
+def limit_lines(rec, quantity: str) -> tuple[list[str], np.ndarray]:
+    """The names and values (k, L) of ``quantity``'s limit lines: its series after the axes'."""
+    m = axes_of(rec, quantity)
+    names = rec.value(f"/plan/{quantity}/curve", "SeriesLines:names")[m:]
+    _, values = rec.scalars(f"/plan/{quantity}/curve")
+    return names, values[:, m:]
 
 
 def planned_at(service, body: dict, times: np.ndarray) -> dict:
@@ -61,28 +90,40 @@ def boundaries(out: dict) -> np.ndarray:
 
 
 def assert_curves_are_the_plan(service, body: dict, out: dict, rec) -> None:
-    """Every curve equals the plan at its instants; the samples are exactly the response's."""
+    """Every curve equals the plan at its instants; the samples are exactly the response's.
+
+    The position is drawn densely; a quantity that is piecewise linear in time (the
+    acceleration, and without a jerk limit the velocity; with one the jerk) only at the phase
+    boundaries, either side of each, which draws it exactly with far fewer rows.
+    """
     samples = out["samples"]
+    jerk_limited = samples.get("jerk") is not None
     quantities = [q for q in UNITS if samples.get(q) is not None]
+    m = len(out["axis_durations"])
     t, _ = curve(rec, "position")
     assert t.size >= DENSE_SAMPLES and t[0] == 0.0
     assert t[-1] == pytest.approx(max(out["duration"], max(samples["time"])), abs=1e-9)
     edges = boundaries(out)
-    for b in edges[(edges > 0) & (edges < t[-1])]:  # both sides of every boundary are drawn
-        assert np.any((t < b) & (t > b - 3e-9)) and np.any((t >= b - 1e-9) & (t < b + 3e-9)), b
-    want = planned_at(service, body, t)
-    away = np.min(np.abs(t[:, None] - edges[None, :]), axis=1) > 2e-9
+    inside = edges[(edges > 0) & (edges < t[-1])]
     for quantity in quantities:
         tq, values = curve(rec, quantity)
-        assert np.array_equal(tq, t), quantity
-        expected = np.asarray(want[quantity]).T
+        for b in inside:  # both sides of every boundary are drawn
+            assert np.any((tq < b) & (tq > b - 3e-9)), (quantity, b)
+            assert np.any((tq >= b - 1e-9) & (tq < b + 3e-9)), (quantity, b)
+        linear = quantity in (
+            ("acceleration", "jerk") if jerk_limited else ("velocity", "acceleration")
+        )
+        if linear:  # the boundaries, and the instants that shape the limits' dashes
+            assert tq.size <= 3 * len(inside) + 4 + 3 * DASHES * m, quantity
+        expected = np.asarray(planned_at(service, body, tq)[quantity]).T
         scale = 1.0 + np.abs(expected).max()
+        away = np.min(np.abs(tq[:, None] - edges[None, :]), axis=1) > 2e-9
         keep = slice(None) if quantity in ("position", "velocity") else away
         assert np.allclose(values[keep], expected[keep], rtol=0, atol=1e-9 * scale), quantity
         names = rec.value(f"/plan/{quantity}/curve", "SeriesLines:names")
-        assert names == rec.value(f"/plan/{quantity}/samples", "SeriesPoints:names")
-        assert all(n.endswith(f"[{UNITS[quantity]}]") for n in names)
-        ts, marked = rec.scalars(f"/plan/{quantity}/samples")
+        assert names == rec.value(f"/plan/{quantity}/curve", "SeriesPoints:names")
+        assert [n for n in names if n.endswith(f"[{UNITS[quantity]}]")] == names[:m]
+        ts, marked = sample_marks(rec, quantity)
         order = np.argsort(samples["time"], kind="stable")  # Rerun keeps a chunk time-sorted
         assert np.allclose(ts, np.asarray(samples["time"])[order], rtol=0, atol=1e-9)
         assert np.array_equal(marked.T, np.asarray(samples[quantity])[:, order]), quantity
@@ -117,12 +158,11 @@ def test_jerk_limited_plan_shows_jerk_limits_phases_and_summary(service, rendere
     out, rec = record(service, renderer, tmp_path, "plan", JERK)
     assert out["profile"] == "jerk-limited" and out["n"] == [None, None]
     assert_curves_are_the_plan(service, JERK, out, rec)
-    _, jerk = rec.scalars("/plan/jerk/samples")
+    _, jerk = sample_marks(rec, "jerk")
     assert np.array_equal(jerk.T, out["samples"]["jerk"])
     # limits: dashed lines at ±limit per axis (NaN between the dashes), named once per axis
     for quantity, limit in (("velocity", [2, 1]), ("acceleration", [1, 1]), ("jerk", [2, 2])):
-        _, lines = rec.scalars(f"/plan/{quantity}/limits")
-        names = rec.value(f"/plan/{quantity}/limits", "SeriesLines:names")
+        names, lines = limit_lines(rec, quantity)
         assert lines.shape[1] == len(names) == 4
         assert np.isnan(lines).any()
         for i in range(2):
@@ -140,7 +180,10 @@ def test_jerk_limited_plan_shows_jerk_limits_phases_and_summary(service, rendere
     summary = rec.text("/summary")
     assert "jerk-limited" in summary
     assert out["synchronization_fallback"] in summary
-    assert rec.value("/plan/jerk/curve", "SeriesLines:names") == ["axis 0 [m/s³]", "axis 1 [m/s³]"]
+    assert rec.value("/plan/jerk/curve", "SeriesLines:names")[:2] == [
+        "axis 0 [m/s³]",
+        "axis 1 [m/s³]",
+    ]
 
 
 def test_waypoints_are_marked_at_their_times_and_positions(service, renderer, tmp_path):
@@ -171,7 +214,7 @@ def test_overshoot_and_position_limits(service, renderer, tmp_path):
     out, rec = record(service, renderer, tmp_path, "plan", body)
     assert out["overshoot"] == [True] and out["position_extrema"] == [[0.0, 0.5]]
     assert_curves_are_the_plan(service, body, out, rec)
-    _, limits = rec.scalars("/plan/position/limits")
+    _, limits = limit_lines(rec, "position")
     assert np.nanmin(limits, axis=0).tolist() == [-1.0, 0.6]
     assert np.nanmax(limits, axis=0).tolist() == [-1.0, 0.6]
     t, extreme = rec.scalars("/plan/position/overshoot")
@@ -187,14 +230,20 @@ def test_plan_between_locations_shows_the_crane_moving_in_the_rack(service, rend
     assert close32(centers, [b["position"] for b in structure])
     t, travel = curve(rec, "position")
     tm, translations = rec.series("/warehouse/crane/mast", "Transform3D:translation")
-    assert np.array_equal(tm, t)  # the crane moves on the dense grid, not the 41 samples
-    assert close32([v[0][0] for v in translations], travel[:, 0])  # the mast follows travel
+    # the crane moves on instants of the dense curve (not the 41 samples), to the arrival
+    assert ANIMATION_FRAMES // 2 < tm.size <= ANIMATION_FRAMES and tm[-1] == t[-1]
+    rows = np.searchsorted(t, tm)
+    assert np.array_equal(t[rows], tm)
+    assert close32([v[0][0] for v in translations], travel[rows, 0])  # the mast: travel
     _, carriage = rec.series("/warehouse/crane/carriage", "Transform3D:translation")
     z = np.array([v[0][2] for v in carriage])
-    assert np.allclose(z - travel[:, 1], z[0] - travel[0, 1], atol=1e-5)  # the carriage: lift
+    lift = travel[rows, 1]
+    assert np.allclose(z - lift, z[0] - lift[0], atol=1e-5)  # and the carriage the lift
     assert rec.value("/plan/position/curve", "SeriesLines:names") == [
-        "travel [m]", "lift [m]", "fork [m]"
-    ]  # fmt: skip
+        "travel [m]",
+        "lift [m]",
+        "fork [m]",
+    ]  # fmt: skip (no position limits: no more series)
     for part in ("mast", "carriage", "fork", "camera"):  # solid, each its own colour
         assert rec.value(f"/warehouse/crane/{part}", "Boxes3D:fill_mode") == [3]
     colors = {rec.value(f"/warehouse/crane/{p}", "Boxes3D:colors")[0] for p in

@@ -3,10 +3,10 @@
 rerun-sdk 0.41's bar chart names neither its bars nor their values (its legend is the entity
 path), and one entity per bar puts escaped paths in the legend. So the bars are drawn in a
 2D view under ``<path>`` (y up, :func:`.components2d.y_up`): ``<path>/bars`` (an outline per
-bar in its job's colour, the colour of the job's path on the rack face), ``<path>/fill`` (the
-inside: 2D views have no filled shapes, so a few vertical strokes, shortened by their radius
-so that their round caps stay inside the outline), ``<path>/labels`` (name and value above
-each bar) and ``<path>/baseline``. Heights are scaled to the chart (the values are in the
+bar in its job's colour, the colour of the job's path on the rack face, and its name and
+value above it), ``<path>/fill`` (the baseline, and the bars' inside: 2D views have no filled
+shapes, so a few vertical strokes, shortened by their radius so that their round caps stay
+inside the outline). Heights are scaled to the chart (the values are in the
 labels); at most :data:`MAX_BARS` bars, and labels only while they fit side by side.
 """
 
@@ -48,31 +48,28 @@ def draw_bars(
     h = v / top * height
     x = np.arange(n, dtype=np.float64)
     rec.static(path, c2.y_up())
-    rec.static(
-        f"{path}/bars",
-        c2.boxes2d(np.c_[np.full(n, WIDTH / 2), h / 2], np.c_[x, h / 2], radii=[-1.5],
-                   box_colors=list(colors[:n]), draw_order=3),
-    )  # fmt: skip
     r = WIDTH / (2 * FILL_STROKES)
     offsets = (np.arange(FILL_STROKES) + 0.5) * 2 * r - WIDTH / 2
-    strokes, stroke_colors = [], []
+    strokes, stroke_colors, radii = [[[-0.6, 0.0], [n - 0.4, 0.0]]], [palette.RACK_EDGE], [-1.0]
     for k in range(n):
         if h[k] > 2 * r:
             for dx in offsets:
                 strokes.append([[x[k] + dx, r], [x[k] + dx, h[k] - r]])
                 stroke_colors.append((*colors[k][:3], 110))
-    if strokes:
-        rec.static(
-            f"{path}/fill",
-            c2.line_strips2d(strokes, radii=[r], line_colors=stroke_colors, draw_order=2),
-        )
+                radii.append(r)
     rec.static(
-        f"{path}/baseline",
-        c2.line_strips2d([[[-0.6, 0.0], [n - 0.4, 0.0]]], line_colors=[palette.RACK_EDGE],
-                         radii=[-1.0], draw_order=4),
-    )  # fmt: skip
+        f"{path}/fill",  # the baseline, then the strokes that fill the bars
+        c2.line_strips2d(strokes, radii=radii, line_colors=stroke_colors, draw_order=2),
+    )
     rec.static(
-        f"{path}/labels",
+        f"{path}/bars",  # the outlines, and the labels above them
+        c2.boxes2d(
+            np.c_[np.full(n, WIDTH / 2), h / 2],
+            np.c_[x, h / 2],
+            radii=[-1.5],
+            box_colors=list(colors[:n]),
+            draw_order=3,
+        ),
         c2.points2d(
             np.c_[x, h + 0.3 * height],  # a label hangs below its point
             radii=[0.0],

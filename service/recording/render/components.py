@@ -92,7 +92,13 @@ def strips(lines: Sequence[Any]) -> pa.Array:
 def _per_row(values: pa.Array, rows: int) -> pa.Array:
     """``values`` (``rows * k`` instances) as ``rows`` rows of ``k`` instances each."""
     k = len(values) // rows if rows else 0
-    return pa.ListArray.from_arrays(pa.array(np.arange(rows + 1, dtype=np.int32) * k), values)
+    return pa.ListArray.from_arrays(_offsets(rows, k), values)
+
+
+@functools.lru_cache(maxsize=256)
+def _offsets(rows: int, k: int) -> pa.Array:
+    """``[0, k, 2k, ...]``: the offsets of ``rows`` rows of ``k`` (few shapes recur)."""
+    return pa.array(np.arange(rows + 1, dtype=np.int32) * k)
 
 
 # ============================================================================ archetypes
@@ -131,15 +137,20 @@ MARKERS = {"circle": 1, "diamond": 2, "square": 3, "cross": 4, "plus": 5, "up": 
 
 
 def series_points(
-    names: Sequence[str], point_colors: Sequence[Color], marker: str, size: float
+    names: Sequence[str],
+    point_colors: Sequence[Color],
+    marker: str | None,
+    size: float | None = None,
 ) -> Components:
-    """``rr.SeriesPoints``: one marker shape and size [ui points] for every series."""
+    """``rr.SeriesPoints``: one marker shape (none: the view's default) and size [ui points]
+    for every series. Without ``size``, a per-row :func:`marker_sizes_column` sizes them (a
+    static size would win over it)."""
     return _components(
         rr.SeriesPoints,
         names=strings(names),
         colors=colors(point_colors),
-        markers=pa.array([MARKERS[marker]] * len(names), type=pa.uint8()),
-        marker_sizes=floats([size] * len(names)),
+        markers=None if marker is None else pa.array([MARKERS[marker]] * len(names), pa.uint8()),
+        marker_sizes=None if size is None else floats([size] * len(names)),
     )
 
 
@@ -307,6 +318,12 @@ def box_centers_column(centers: np.ndarray) -> Components:
 def translation_column(translations: np.ndarray) -> Components:
     """One ``Transform3D`` translation per sample, shape (k, 3)."""
     return _components(rr.Transform3D, translation=_per_row(vec3(translations), len(translations)))
+
+
+def marker_sizes_column(sizes: np.ndarray) -> Components:
+    """``sizes[k, i]``: the marker size [ui points] of series ``i`` at row ``k`` (0: none)."""
+    v = np.ascontiguousarray(sizes, dtype=np.float32)
+    return _components(rr.SeriesPoints, marker_sizes=_per_row(floats(v), v.shape[0]))
 
 
 def state_change_column(states: Sequence[str]) -> Components:

@@ -48,9 +48,8 @@ def draw_crane(rec: Recording, warehouse: Warehouse, t: np.ndarray, position: np
     pick = np.unique(np.linspace(0, k - 1, min(k, CRANE_FRAMES)).round().astype(int))
     x, z, y = position[0, pick], position[1, pick], position[2, pick]
     for i, (path, box) in enumerate(parts):
-        rec.static(path, box)
         centers = base[i] + np.outer(x, dx[i]) + np.outer(z, dz[i]) + np.outer(y, dy[i])
-        rec.columns(path, t[pick], c.translation_column(centers))
+        rec.columns(path, t[pick], c.translation_column(centers), style=box)
     rec.static(
         "warehouse/crane/camera/marker",
         c.points3d([[0.0, 0.0, 0.0]], radii=[-5.0], point_colors=[palette.CRANE["camera"]]),

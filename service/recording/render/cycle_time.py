@@ -76,11 +76,14 @@ def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle]) -> 
     )
     t, x, z, ev_t, ev_text = _crane_motion(cycles, out.load_unload_time, x_axis, z_axis)
     rack_face.draw_crane(rec, t, x, z, out.rack.height)
-    rec.static(
+    rec.columns(
         "crane/position",
-        c.series_lines(["x (travel) [m]", "z (lift) [m]"], [palette.axis(0), palette.axis(1)]),
+        t,
+        c.scalars_column(np.c_[x, z]),
+        style=c.series_lines(
+            ["x (travel) [m]", "z (lift) [m]"], [palette.axis(0), palette.axis(1)]
+        ),
     )
-    rec.columns("crane/position", t, c.scalars_column(np.c_[x, z]))
     rec.columns("crane/events", np.asarray(ev_t), c.text_log_column(ev_text))
 
 

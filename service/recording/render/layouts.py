@@ -19,9 +19,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import rerun as rr
 import rerun.blueprint as rrb
 
-from service.recording.render import rrd
+from service.recording.render import palette, rrd
 from service.recording.render.writer import APP_ID
 
 #: The crane's axis names in a /plan response (``axes``) when its axes were planned.
@@ -36,6 +37,16 @@ def plan_quantities(jerk: bool) -> dict[str, str]:
     """The plotted quantities of a /plan and their units (jerk with ``max_jerk``)."""
     return {**PLAN_QUANTITIES, "jerk": JERK_UNIT} if jerk else PLAN_QUANTITIES
 
+
+#: What every /plan curve entity shares, as the plots' defaults (not logged per recording):
+#: no aggregation (the viewer averages the points within a pixel otherwise, and the instants
+#: 1 ns apart at a step became one, drawn as a ramp), round markers at the samples.
+CURVE_DEFAULTS = [
+    rr.SeriesLines.from_fields(aggregation_policy="off"),
+    rr.SeriesPoints.from_fields(markers="circle"),
+]
+#: The point moving along the path in axis space: red, of a fixed size on screen.
+SPACE_POINT = rr.Points3D.from_fields(colors=[palette.NOW], radii=[-7.0])
 
 #: The blueprint and selection panels start collapsed: the views get the room.
 _PANELS = (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))
@@ -58,7 +69,9 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
             where = "crane"
         elif 2 <= len(response.axis_durations) <= 3:
             where = "space"
-        return _plan_key(response.samples.jerk is not None, bool(response.alternatives), where)
+        kind = "jerk" if response.samples.jerk is not None else ""
+        kind = kind or ("phases" if response.phases is not None else "")
+        return _plan_key(kind, bool(response.alternatives), where)
     if endpoint == "simulate" and getattr(request, "plane", None):
         return f"simulate+{request.plane}"
     if endpoint in ("distance", "simulate"):
@@ -66,9 +79,12 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
     return DOCUMENTS
 
 
-def _plan_key(jerk: bool, family: bool, where: str) -> str:
-    """``plan[+jerk][+family][+space|+crane]``: the plots of a /plan and the views beside them."""
-    return "plan" + "+jerk" * jerk + "+family" * family + (f"+{where}" if where else "")
+def _plan_key(kind: str, family: bool, where: str) -> str:
+    """``plan[+phases|+jerk][+family][+space|+crane]``: the plots of a /plan (a state-to-state
+    plan's phase lanes, and a jerk plot with them) and the views beside them."""
+    return (
+        "plan" + (f"+{kind}" if kind else "") + "+family" * family + (f"+{where}" if where else "")
+    )
 
 
 def names() -> tuple[str, ...]:
@@ -121,7 +137,7 @@ def _cycle_time(jobs: bool) -> rrb.Blueprint:
     )
 
 
-def _plan(jerk: bool, family: bool, where: str) -> rrb.Blueprint:
+def _plan(kind: str, family: bool, where: str) -> rrb.Blueprint:
     """Left: one plot per quantity and the phase lanes; right: the documents, then the crane,
     the family and the axis space. The Summary gets the largest share on the right: it holds
     the per-axis table without scrolling."""
@@ -147,12 +163,10 @@ def _plan(jerk: bool, family: bool, where: str) -> rrb.Blueprint:
         )
         shares = [7.0, 5.0]
     space = rrb.Spatial3DView(
-        origin="/",
-        contents="/space/**",
+        origin="/space",
         name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
-        eye_controls=rrb.EyeControls3D(
-            position=[0.3, -0.55, 0.38], look_target=[0, 0, 0], eye_up=[0, 0, 1]
-        ),
+        eye_controls=rrb.EyeControls3D(eye_up=[0, 0, 1]),
+        overrides={"/space/point": SPACE_POINT},
         line_grid=rrb.LineGrid3D(visible=False),
     )
     if family:  # the family's plots, the axis space as one more tab: the Summary keeps room
@@ -166,15 +180,23 @@ def _plan(jerk: bool, family: bool, where: str) -> rrb.Blueprint:
         right.append(space)
         shares.append(3.0)
     plots: list[Any] = [
-        rrb.TimeSeriesView(origin=f"/plan/{q}", name=f"{q.capitalize()} [{u}]", axis_x=_WHOLE_TIME)
-        for q, u in plan_quantities(jerk).items()
+        rrb.TimeSeriesView(
+            origin=f"/plan/{q}",
+            name=f"{q.capitalize()} [{u}]",
+            axis_x=_WHOLE_TIME,
+            defaults=CURVE_DEFAULTS,
+        )
+        for q, u in plan_quantities(kind == "jerk").items()
     ]
-    plots.append(
-        rrb.StateTimelineView(origin="/phases", name="Phases per axis", time_view=_WHOLE_TIME)
-    )
+    plot_shares = [3.0] * len(plots)
+    if kind:
+        plots.append(
+            rrb.StateTimelineView(origin="/phases", name="Phases per axis", time_view=_WHOLE_TIME)
+        )
+        plot_shares.append(2.2)
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(*plots, row_shares=[3.0] * (len(plots) - 1) + [1.0 + 0.4 * 3]),
+            rrb.Vertical(*plots, row_shares=plot_shares),
             rrb.Vertical(*right, row_shares=shares),
             column_shares=[3, 2],
         ),
@@ -234,11 +256,11 @@ _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "cycle-time": lambda: _cycle_time(jobs=False),
     "cycle-time+jobs": lambda: _cycle_time(jobs=True),
     **{
-        _plan_key(jerk, family, where): functools.partial(_plan, jerk, family, where)
-        for jerk in (False, True)
+        _plan_key(kind, family, where): functools.partial(_plan, kind, family, where)
+        for kind in ("", "phases", "jerk")
         for family in (False, True)
         for where in ("", "space", "crane")
-        if not (jerk and family)  # compare_n is the n-period family's, max_jerk is not
+        if not (kind and family)  # compare_n is the n-period family's, phases are not
     },
     "distance": _distance,
     "simulate": _simulate,

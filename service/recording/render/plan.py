@@ -3,11 +3,13 @@
 Entities, for each quantity ``q`` of position, velocity, acceleration (and jerk with
 ``max_jerk``), in the plot of ``/plan/q``:
 
-- ``/plan/q/curve``: the planned profile on a dense grid (:mod:`.plan_profile`), one line
-  per axis (the entities sort before the marks: the legend lists the axes first);
-  ``/plan/q/samples``: the response's samples as points on it (exactly its values; at most
-  :data:`MAX_MARKED` of them, evenly picked, beyond that), named as the curve (the legend
-  lists them once);
+- ``/plan/q/curve``: the planned profile, exact between its instants (:mod:`.plan_profile`:
+  the boundaries, and densely where it curves), one line per axis, and the response's
+  samples as rows of it with a marker (exactly their values; at most :data:`MAX_MARKED` of
+  them, evenly picked, beyond that). The samples lie on the profile, so the line through
+  all rows is the profile's; a marker size per row (0 off the samples) draws the points. As a
+  second entity the samples cost a sixth of the recording's budget (two more log calls per
+  plot). "curve" sorts before the marks: the legend lists the axes first;
 - ``/plan/q/limits``: the limits as dashed lines (:mod:`.plan_marks`);
 - ``/plan/position/waypoints`` and ``/plan/velocity/waypoints``: each waypoint (diamonds) at
   its time, at its position and at the velocity chosen there; ``/plan/position/overshoot``:
@@ -23,6 +25,7 @@ so a plan asked with 5 samples moves as smoothly as one with 101.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -44,6 +47,9 @@ FAMILY_SAMPLES = 201
 FAMILY_AXES = 3
 #: Most samples marked as points on the curves (more would be a solid band).
 MAX_MARKED = 2000
+#: Most instants of an animation (the point in axis space, the crane): ~30 per second of a
+#: typical move; each instant is a row of every moving entity, the recording's bulk.
+ANIMATION_FRAMES = 150
 
 
 def draw(rec: Recording, job: Any, ctx: Any) -> None:
@@ -56,16 +62,19 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
     dense = motion.dense()
     lim = marks.limits(plan, request, ctx.warehouse)
     bound = marks.binding(plan, lim)
-    marked = _curves(rec, plan, dense, labels)
-    for quantity in plan_quantities(motion.jerk_limited):
-        marks.log_limits(rec, quantity, lim, bound, labels, motion.end)
+    lines = {
+        q: marks.limit_lines(q, lim, bound, labels) for q in plan_quantities(motion.jerk_limited)
+    }
+    marked = _curves(rec, plan, motion, dense, labels, lines)
     _waypoints(rec, plan)
     _overshoot(rec, plan, motion)
-    marks.log_phases(rec, plan, motion, bound, labels)
+    if plan.phases is not None:  # an n-period plan's phases are its acceleration's steps
+        marks.log_phases(rec, plan, motion, labels)
     if plan.alternatives:
         _family(rec, plan)
     if plan.axes == CRANE_AXES:
-        crane.draw_crane(rec, ctx.warehouse, dense.time, dense.position)
+        pick = _frames(dense.time.size)
+        crane.draw_crane(rec, ctx.warehouse, dense.time[pick], dense.position[:, pick])
         if plan.clearance is not None:
             crane.draw_clearance(rec, ctx.warehouse, plan.clearance, motion, dense)
     elif 2 <= m <= 3:
@@ -74,26 +83,73 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
 
 
 def _curves(
-    rec: Recording, plan: PlanResponse, dense: Curves, labels: list[str]
+    rec: Recording,
+    plan: PlanResponse,
+    motion: Motion,
+    dense: Curves,
+    labels: list[str],
+    lines: dict[str, marks.LimitLines | None],
 ) -> tuple[int, int]:
-    """The profile's curves and the samples on them; (samples marked, samples)."""
+    """Each quantity's entity: the profile's curves, the samples on them, the limit lines;
+    returns (samples marked, samples)."""
     m = len(labels)
-    colors = [palette.axis(i) for i in range(m)]
     t = np.asarray(plan.samples.time, dtype=np.float64)
     pick = slice(None)
     if t.size > MAX_MARKED:
         pick = np.unique(np.linspace(0, t.size - 1, MAX_MARKED).round().astype(int))
     # markers small enough that a hundred of them leave the curve visible between them
     size = 3.5 if len(t[pick]) <= 30 else 2.0 if len(t[pick]) <= 150 else 1.2
+    marked = t[pick]
+    dash_t = marks.dash_times(m, motion.end) if motion.end > 0.0 else np.zeros(0)
+    on_dashes = motion.at(dash_t) if any(lines.values()) else None
+    grids: dict[tuple, tuple] = {}  # per (grid, with dashes): the rows' order and marks
     for quantity, unit in plan_quantities(dense.jerk is not None).items():
-        names = [f"{x} [{unit}]" for x in labels]
-        path = f"plan/{quantity}"
-        rec.static(f"{path}/curve", c.series_lines(names, colors, [2.0] * m))
-        rec.columns(f"{path}/curve", dense.time, c.scalars_column(getattr(dense, quantity).T))
-        values = np.asarray(getattr(plan.samples, quantity), dtype=np.float64).reshape(m, -1)
-        rec.static(f"{path}/samples", c.series_points(names, colors, "circle", size))
-        rec.columns(f"{path}/samples", t[pick], c.scalars_column(values[:, pick].T))
-    return len(t[pick]), len(t)
+        linear = motion.piecewise_linear(quantity)
+        limit = lines.get(quantity)
+        tq, values = dense.drawn(quantity, linear)
+        # the rows: the curve's instants, the dashes' (limit lines only: the profile there),
+        # and the samples (they lie on the curve: one entity draws the line through every row
+        # and a marker at the sample rows only, a marker size per row)
+        parts_t = [tq, dash_t, marked] if limit is not None else [tq, marked]
+        key = (linear, limit is not None)
+        if key not in grids:
+            rows_t = np.concatenate(parts_t)
+            order = np.argsort(rows_t, kind="stable")
+            sizes = np.zeros(rows_t.size, dtype=np.float32)
+            sizes[rows_t.size - marked.size :] = size
+            grids[key] = (rows_t[order], order, sizes[order])
+        rows_t, order, sizes = grids[key]
+        samples = np.asarray(getattr(plan.samples, quantity), dtype=np.float64).reshape(m, -1)
+        parts = [values, samples[:, pick]]
+        if limit is not None:
+            parts.insert(1, getattr(on_dashes, quantity))
+        rows = np.concatenate(parts, axis=1).T[order]
+        per_series = np.broadcast_to(sizes[:, None], (sizes.size, m))
+        if limit is not None:  # the limit lines: more series, NaN off their dashes
+            dashes = marks.dashed(rows_t, limit.levels, limit.slot, m, motion.end)
+            rows = np.concatenate([rows, dashes], axis=1)
+            per_series = np.concatenate([per_series, np.zeros(dashes.shape, np.float32)], 1)
+        rec.columns(
+            f"plan/{quantity}/curve",
+            rows_t,
+            {**c.scalars_column(rows), **c.marker_sizes_column(per_series)},
+            style=_style(tuple(f"{x} [{unit}]" for x in labels), limit),
+        )
+    return len(marked), len(t)
+
+
+@functools.lru_cache(maxsize=64)
+def _style(names: tuple[str, ...], limit: marks.LimitLines | None) -> c.Components:
+    """The names, colours and widths of a quantity's curves and limit lines (the same few in
+    every recording: built once). What is the same for every plan (no aggregation, round
+    markers) is the plot's default in the blueprint (``layouts.CURVE_DEFAULTS``)."""
+    m = len(names)
+    colors = [palette.axis(i) for i in range(m)]
+    widths = [2.0] * m
+    if limit is not None:
+        names, colors = (*names, *limit.names), [*colors, *limit.colors]
+        widths += [1.5] * len(limit.names)
+    return {**c.series_lines(names, colors, widths), **c.series_points(names, colors, None)}
 
 
 def _waypoints(rec: Recording, plan: PlanResponse) -> None:
@@ -106,9 +162,12 @@ def _waypoints(rec: Recording, plan: PlanResponse) -> None:
         ("position", [w.position for w in plan.waypoints]),
         ("velocity", [w.velocity for w in plan.waypoints]),
     ):
-        path = f"plan/{quantity}/waypoints"
-        rec.static(path, c.series_points(["waypoints"] * m, [palette.LIGHT] * m, "diamond", 6.0))
-        rec.columns(path, t, c.scalars_column(np.asarray(values, dtype=np.float64)))
+        rec.columns(
+            f"plan/{quantity}/waypoints",
+            t,
+            c.scalars_column(np.asarray(values, dtype=np.float64)),
+            style=c.series_points(["waypoints"] * m, [palette.LIGHT] * m, "diamond", 6.0),
+        )
 
 
 def _overshoot(rec: Recording, plan: PlanResponse, motion: Motion) -> None:
@@ -130,9 +189,13 @@ def _overshoot(rec: Recording, plan: PlanResponse, motion: Motion) -> None:
                 rows_t.append(when)
                 rows.append(row)
     if rows:
-        path = "plan/position/overshoot"
-        rec.static(path, c.series_points(["overshoot"] * m, [palette.NOW] * m, "down", 7.0))
-        rec.columns(path, np.array(rows_t), c.scalars_column(np.array(rows)))
+        order = np.argsort(rows_t, kind="stable")
+        rec.columns(
+            "plan/position/overshoot",
+            np.array(rows_t)[order],
+            c.scalars_column(np.array(rows)[order]),
+            style=c.series_points(["overshoot"] * m, [palette.NOW] * m, "down", 7.0),
+        )
 
 
 def _family(rec: Recording, plan: PlanResponse) -> None:
@@ -181,11 +244,10 @@ def _axis_space(rec: Recording, dense: Curves, plan: PlanResponse) -> None:
     lo = np.minimum(p.min(axis=0), ends.min(axis=0))
     hi = np.maximum(p.max(axis=0), ends.max(axis=0))
     extent = float(np.max(hi - lo)) or 1.0
-    rec.static("/", c.view_coordinates_z_up())
-    rec.static("space", c.transform3d(-(lo + hi) / (2 * extent), scale=1.0 / extent))
+    pick = _frames(len(p))  # the path through the animation's instants: smooth enough
     rec.static(
         "space/path",
-        c.line_strips3d([p], line_colors=[palette.PATH], radii=[extent * 0.004]),
+        c.line_strips3d([p[pick]], line_colors=[palette.PATH], radii=[extent * 0.004]),
         c.points3d(
             ends, labels=["current", "target"], point_colors=[palette.LIGHT], radii=[extent * 0.012]
         ),
@@ -203,8 +265,14 @@ def _axis_space(rec: Recording, dense: Curves, plan: PlanResponse) -> None:
                 radii=[extent * 0.01],
             ),
         )
-    rec.static(
-        "space/point",
-        c.points3d(point_colors=[palette.NOW], radii=[extent * 0.02]),
-    )
-    rec.columns("space/point", dense.time, c.positions_column(p))
+    # its colour and size are the view's (``layouts``): no static chunk of its own
+    rec.columns("space/point", dense.time[pick], c.positions_column(p[pick]))
+
+
+@functools.lru_cache(maxsize=64)
+def _frames(k: int) -> np.ndarray:
+    """Rows of the dense grid an animation shows: at most :data:`ANIMATION_FRAMES`, evenly
+    picked, the last included (the point ends on the target); cached, read-only."""
+    rows = np.linspace(0, k - 1, min(k, ANIMATION_FRAMES)).round().astype(int)
+    rows.flags.writeable = False
+    return rows  # strictly increasing: the step is at least 1

@@ -1,22 +1,28 @@
 """What a /plan's plots mark besides its curves: the limits, the phases, vertical markers.
 
-- **Limits** (``/plan/<quantity>/limits``): each limit the request set (``max_velocity``,
-  ``max_acceleration``, ``max_jerk`` at ±value, ``position_limits`` at min and max) as a dashed
-  line in its axis's colour, full when the limit binds on that axis (a phase's ``limit``, or
-  for an n-period plan a peak at the limit), dimmed when it does not. rerun-sdk 0.41's
-  ``SeriesLines`` has no dash style: a dash is two points and a NaN breaks the line after it
-  (checked with the viewer). The dashes of different axes are staggered, so that equal limits
-  of two axes show both colours. The + and - lines of a limit share one name: the viewer's
-  legend lists them once.
-- **Phases** (``/phases/<axis>``): one lane per axis in a state timeline, a state per phase
-  (its kind and, in brackets, the limit that binds in it: :data:`LIMIT_TEXT`), then
-  "arrived" (or "hold" for an axis that does not move); colours by kind.
+- **Limits** (series of ``/plan/<quantity>/curve`` after the axes'): each limit the request
+  set (``max_velocity``, ``max_acceleration``, ``max_jerk`` at ±value, ``position_limits`` at
+  min and max) as a dashed line in its axis's colour, full when the limit binds on that axis
+  (a phase's ``limit``, or for an n-period plan a peak at the limit), dimmed when it does not.
+  rerun-sdk 0.41's ``SeriesLines`` has no dash style: a line's NaN breaks it (checked with the
+  viewer), so a limit is its level on its dashes and NaN elsewhere, at every instant of the
+  curve's entity; :func:`dash_times` adds the instants that shape the dashes (the profile is
+  evaluated there too). In an entity of their own the limits cost a sixth of a small
+  recording (0.5 ms: two more entities to log and encode). The dashes of different axes are
+  staggered (one slot per axis in each period), so that equal limits of two axes show both
+  colours. The + and - lines of a limit share one name: the viewer's legend lists them once.
+- **Phases** (``/phases/<axis>``, state-to-state plans): one lane per axis in a state timeline,
+  a state per phase (its kind and, in brackets, the limit that binds in it:
+  :data:`LIMIT_TEXT`), then "arrived" (or "hold" for an axis that does not move); colours by
+  kind. An n-period plan has no ``phases``: its acceleration's steps show them, and a lane
+  more per axis would cost a tenth of its recording.
 - **Vertical markers** (:func:`vertical`): an instant across a plot (two points at the same
   time, aggregation off so that the viewer keeps both).
 """
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,7 +39,7 @@ from service.recording.render.plan_profile import Motion
 from service.recording.render.writer import Recording
 
 #: Dashes of a limit line over the whole plot.
-DASHES = 24
+DASHES = 12
 #: Relative slack [-] of "the peak is at the limit" for an n-period plan (its peaks are
 #: computed in closed form and may fall short of the limit by rounding).
 AT_LIMIT_RTOL = 1e-9
@@ -97,78 +103,81 @@ def binding(plan: PlanResponse, lim: Limits) -> list[set[str]]:
     return out
 
 
-def dashes(levels: Sequence[np.ndarray], end: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of dashed horizontal lines: ``levels[i]`` are the values of slot ``i``'s series
-    (an axis's limit lines). Returns ``(t (r,), values (r, S))``, NaN off the dashes; the slots'
-    dashes take turns within each period."""
-    slots = len(levels)
-    sizes = [len(v) for v in levels]
-    width = sum(sizes)
-    period = end / DASHES
-    k = np.arange(DASHES)[:, None]
-    rows_t, rows_v = [], []
-    col = 0
-    for i, values in enumerate(levels):
-        a = k * period + i * period / slots
-        b = np.minimum(a + 0.5 * period / slots, end)
-        after = b + 0.25 * period / slots  # breaks the line before the next slot's dash
-        t = np.concatenate([a, b, after], axis=1).reshape(-1)
-        v = np.full((t.size, width), np.nan)
-        on = np.tile([True, True, False], DASHES)
-        v[np.ix_(on, range(col, col + sizes[i]))] = values
-        rows_t.append(t)
-        rows_v.append(v)
-        col += sizes[i]
-    t = np.concatenate(rows_t)
-    order = np.argsort(t, kind="stable")
-    return t[order], np.concatenate(rows_v)[order]
+def dash_times(slots: int, end: float) -> np.ndarray:
+    """[s] the instants that shape the dashes: per period and slot, the dash's start and end and
+    an instant in the gap after it (module docstring), in time order, all before ``end``."""
+    frac = np.array([0.0, 0.5, 0.75]) / slots  # dash start, dash end, in the gap
+    t = np.arange(DASHES)[:, None, None] + np.arange(slots)[None, :, None] / slots + frac
+    return (t * (end / DASHES)).reshape(-1)
 
 
-def log_limits(
-    rec: Recording,
-    quantity: str,
-    lim: Limits,
-    bound: list[set[str]],
-    labels: Sequence[str],
-    end: float,
-) -> None:
-    """The dashed limit lines of ``quantity``'s plot (module docstring), if any limit is set."""
+def dashed(
+    times: np.ndarray, levels: np.ndarray, slot: np.ndarray, slots: int, end: float
+) -> np.ndarray:
+    """The values at ``times`` of dashed lines at ``levels`` (shape (L,)): ``levels[j]`` where
+    ``times`` is on a dash of ``slot[j]``'s, NaN elsewhere. Returns shape (k, L)."""
+    x = np.asarray(times) * (DASHES * slots / end) if end > 0.0 else np.zeros(len(times))
+    index = np.floor(x + 1e-9)  # the slot window a time is in (1e-9: a dash's own start)
+    on = x - index <= 0.5 + 1e-9
+    mine = (index.astype(np.int64) % slots)[:, None] == np.asarray(slot)[None, :]
+    return np.where(mine & on[:, None], np.asarray(levels)[None, :], np.nan)
+
+
+@dataclass(frozen=True)
+class LimitLines:
+    """The limit lines of one plot: per line its name, colour, level and slot (axis). Tuples:
+    hashable, so that the style built from them is cached."""
+
+    names: tuple[str, ...]
+    colors: tuple
+    levels: tuple[float, ...]
+    slot: tuple[int, ...]
+
+
+def limit_lines(
+    quantity: str, lim: Limits, bound: list[set[str]], labels: Sequence[str]
+) -> LimitLines | None:
+    """The dashed limit lines of ``quantity``'s plot (module docstring); None without any."""
     names, colors, levels = [], [], []
     if quantity == "position":
         if lim.position is None:
-            return
+            return None
         lo, hi = lim.position
         for i, label in enumerate(labels):
             name = f"{label} limits [{g(lo[i], 4)}, {g(hi[i], 4)}]"
             names += [name, name]
             colors += [palette.axis(i)] * 2
-            levels.append(np.array([lo[i], hi[i]]))
+            levels += [lo[i], hi[i]]
     else:
         value = lim.of(quantity)
-        if value is None or end <= 0.0:
-            return
+        if value is None:
+            return None
         for i, label in enumerate(labels):
             binds = quantity in bound[i]
             name = f"{label} limit ±{g(value[i], 4)}" + (" binds" if binds else "")
             names += [name, name]
             colors += [palette.axis(i) if binds else palette.dim(palette.axis(i))] * 2
-            levels.append(np.array([value[i], -value[i]]))
-    if not levels or end <= 0.0:
-        return
-    t, v = dashes(levels, end)
-    path = f"plan/{quantity}/limits"
-    rec.static(path, c.series_lines(names, colors, [1.5] * len(names)))
-    rec.columns(path, t, c.scalars_column(v))
+            levels += [value[i], -value[i]]
+    slot = tuple(i for i in range(len(labels)) for _ in (0, 1))
+    return LimitLines(tuple(names), tuple(colors), tuple(float(x) for x in levels), slot)
 
 
 def vertical(
     rec: Recording, path: str, t: float, lo: float, hi: float, name: str, color: c.Color
 ) -> None:
     """A vertical line across a plot at ``t`` [s] from ``lo`` to ``hi``."""
-    rec.static(path, c.series_lines([name], [color], [1.5], aggregate=False))
     rec.columns(
-        path, np.array([t, t, t + 2e-9]), c.scalars_column(np.array([[lo], [hi], [np.nan]]))
+        path,
+        np.array([t, t, t + 2e-9]),
+        c.scalars_column(np.array([[lo], [hi], [np.nan]])),
+        style=c.series_lines([name], [color], [1.5], aggregate=False),
     )
+
+
+@functools.lru_cache(maxsize=128)
+def _lane_style(values: tuple[str, ...]) -> c.Components:
+    """A lane's colours by phase kind (built once per set of states)."""
+    return c.state_configuration(values, [palette.phase(v.split(" ")[0]) for v in values])
 
 
 def lane_name(i: int, label: str) -> str:
@@ -178,42 +187,30 @@ def lane_name(i: int, label: str) -> str:
     return str(i) if name in ("", f"axis_{i}") else f"{i}_{name}"
 
 
-def phase_lanes(plan: PlanResponse, motion: Motion, bound: list[set[str]]) -> list[list]:
-    """Per axis, ``(start [s], state)`` in order: its phases, then "arrived"."""
+def phase_lanes(plan: PlanResponse, motion: Motion) -> list[list]:
+    """Per axis of a state-to-state plan, ``(start [s], state)`` in order: its phases, then
+    "arrived" (or "hold" for an axis that does not move)."""
     lanes = []
     for i, tf in enumerate(plan.axis_durations):
-        if plan.phases is not None:
-            states = [
-                (p.start, p.kind + (f" ({LIMIT_TEXT[p.limit]})" if p.limit else ""))
-                for p in plan.phases[i]
-            ]
-        elif tf > 0.0 and plan.peak_velocity[i] != 0.0:
-            t1, t2 = plan.phase_times[i]
-            by_a = " (a)" if "acceleration" in bound[i] else ""
-            cruise = " (v)" if "velocity" in bound[i] else ""
-            states = [(0.0, "accelerate" + by_a)]
-            states += [(t1, "cruise" + cruise)] if t2 > t1 else []
-            states += [(t2, "decelerate" + by_a)]
-        else:
-            states = []
-        if not states:
-            states.append((0.0, "hold"))  # an axis that does not move
+        states = [
+            (p.start, p.kind + (f" ({LIMIT_TEXT[p.limit]})" if p.limit else ""))
+            for p in (plan.phases or [])[i]
+        ]
+        if not states or tf == 0.0:
+            states = [(0.0, "hold")]
         elif tf < motion.end:
             states.append((tf, "arrived"))
         lanes.append(states)
     return lanes
 
 
-def log_phases(
-    rec: Recording, plan: PlanResponse, motion: Motion, bound: list[set[str]], labels: list[str]
-) -> None:
+def log_phases(rec: Recording, plan: PlanResponse, motion: Motion, labels: list[str]) -> None:
     """``/phases/<axis>``: each axis's phases as the states of a lane (module docstring)."""
-    for i, states in enumerate(phase_lanes(plan, motion, bound)):
+    for i, states in enumerate(phase_lanes(plan, motion)):
         path = f"phases/{lane_name(i, labels[i])}"
-        values = list(dict.fromkeys(s for _, s in states))
-        rec.static(
-            path, c.state_configuration(values, [palette.phase(v.split(" ")[0]) for v in values])
-        )
         rec.columns(
-            path, np.array([t for t, _ in states]), c.state_change_column([s for _, s in states])
+            path,
+            np.array([t for t, _ in states]),
+            c.state_change_column([s for _, s in states]),
+            style=_lane_style(tuple(dict.fromkeys(s for _, s in states))),
         )

@@ -2,10 +2,20 @@
 
 The response's ``samples`` are wherever the client asked (``samples: 5`` is five instants):
 drawn as lines between them, an acceleration step reads as a ramp and a cruise as a peak
-(issue 18). The drawing therefore evaluates the planned profile itself, on a dense grid of
-:data:`DENSE_SAMPLES` instants plus every phase boundary (either side of it, :data:`STEP`
-apart, so that a step of the acceleration is drawn vertical), and marks the requested samples
-as points on those curves.
+(issue 18). The drawing therefore evaluates the planned profile itself and marks the requested
+samples as points on those curves. Each curve is drawn exactly by a line through its instants:
+
+- a quantity that is piecewise linear in time (constant or ramping between phase boundaries:
+  the acceleration of an acceleration-limited plan and its velocity, the jerk and the
+  acceleration of a jerk-limited one) on the **boundary grid**: 0, the end, and every phase
+  boundary with the instants :data:`STEP` either side of it (the timeline is in nanoseconds:
+  a step is drawn vertical);
+- the others (the position; the velocity of a jerk-limited plan) on the **dense grid**: the
+  boundary grid and :data:`DENSE_SAMPLES` instants evenly spread over the move.
+
+The boundary grid is a subset of the dense one: everything is evaluated once, on the dense
+grid. Drawing every quantity densely cost the /plan recording of 2 axes x 101 samples about
+1 ms more (rows of float64 and their row ids, encoded by Rerun), a third of its budget.
 
 What is evaluated is core's, never re-derived here:
 
@@ -35,8 +45,10 @@ from schemas.plan import PlanRequest, PlanResponse
 
 FloatArray = NDArray[np.float64]
 
-#: Instants of the dense curves, evenly spread over the move (phase boundaries come on top).
-DENSE_SAMPLES = 500
+#: Instants of the dense curves, evenly spread over the move (phase boundaries come on top):
+#: a quadratic or cubic between them is smooth at 3 px a step on a full-width plot; 500 cost
+#: more to encode and looked the same.
+DENSE_SAMPLES = 300
 #: [s] the dense grid has each phase boundary and the instants this far either side of it: the
 #: timeline is in nanoseconds, so a step of the acceleration is drawn as a vertical line.
 STEP = 1e-9
@@ -45,13 +57,19 @@ STEP = 1e-9
 @dataclass(frozen=True)
 class Curves:
     """The motion at ``time``: arrays of shape (m, k), axis-major (``jerk`` None without a jerk
-    limit)."""
+    limit); ``sparse`` the rows of the boundary grid (None: all rows, evaluated elsewhere)."""
 
     time: FloatArray
     position: FloatArray
     velocity: FloatArray
     acceleration: FloatArray
     jerk: FloatArray | None
+    sparse: np.ndarray | None = None
+
+    def drawn(self, quantity: str, piecewise_linear: bool) -> tuple[FloatArray, FloatArray]:
+        """``(t (k,), values (m, k))`` of ``quantity`` on the grid that draws it exactly."""
+        rows = self.sparse if piecewise_linear and self.sparse is not None else slice(None)
+        return self.time[rows], getattr(self, quantity)[:, rows]
 
 
 def _per_axis(values: list[float] | None, m: int) -> FloatArray:
@@ -111,18 +129,31 @@ class Motion:
         )
         return Curves(t, p, v, a, None)
 
-    def dense_times(self) -> FloatArray:
-        """[s] the dense grid: :data:`DENSE_SAMPLES` instants from 0 to the end of the samples
-        (or of the move), each boundary and the instants :data:`STEP` either side of it."""
+    def piecewise_linear(self, quantity: str) -> bool:
+        """Whether ``quantity`` is linear in time between phase boundaries (module docstring)."""
+        if self.jerk_limited:
+            return quantity in ("acceleration", "jerk")
+        return quantity in ("velocity", "acceleration")
+
+    def _grids(self) -> tuple[FloatArray, FloatArray]:
+        """[s] the boundary grid and the dense grid (module docstring)."""
         edges = np.concatenate(self.boundaries()) if self.axes else np.zeros(0)
         edges = edges[(edges > 0.0) & (edges <= self.end)]
+        near = np.concatenate([[0.0, self.end], edges - STEP, edges, edges + STEP])
+        sparse = np.unique(near[(near >= 0.0) & (near <= self.end)])
         grid = np.linspace(0.0, self.end, DENSE_SAMPLES) if self.end > 0.0 else np.zeros(1)
-        near = np.concatenate([edges - STEP, edges, edges + STEP])
-        near = near[(near >= 0.0) & (near <= self.end)]
-        return np.unique(np.concatenate([grid, near]))
+        return sparse, np.unique(np.concatenate([grid, sparse]))
+
+    def dense_times(self) -> FloatArray:
+        return self._grids()[1]
 
     def dense(self) -> Curves:
-        return self.at(self.dense_times())
+        """The motion on the dense grid, with the rows of the boundary grid."""
+        sparse, dense = self._grids()
+        curves = self.at(dense)
+        rows = np.searchsorted(dense, sparse)  # exact: the boundary grid is in the dense one
+        return Curves(*(getattr(curves, f) for f in ("time", "position", "velocity",
+                                                      "acceleration", "jerk")), rows)  # fmt: skip
 
     def extrema(self, i: int) -> tuple[float, float, float, float] | None:
         """Least and greatest position of axis ``i`` and when (``Profile.extrema``), for a

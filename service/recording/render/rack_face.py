@@ -5,15 +5,16 @@ left 40 % of the panel to a 56 m × 12 m face). Everything is drawn under ``/rac
 turns Rerun's y-down 2D space into the face's z up (:func:`.components2d.y_up`); positions are
 the face's own (x, z) [m].
 
-Entities under ``/rack/face``: ``outline``; ``grid`` with ``bay_labels`` and ``level_labels``
-(the configured warehouse's bays and levels with ``warehouse: true``, else a metric grid with
-its metres); ``io`` (the I/O point, its label beside it, left of the face, clear of the bay
-numbers); ``fem`` (P1, P2 and the FEM 9.851 dual cycle through them, labelled "P1", "P2");
+Entities under ``/rack/face``: ``lines`` (the outline, then the grid: the configured
+warehouse's bays and levels with ``warehouse: true``, else a metric grid); ``labels`` (the bay
+and level numbers, or the grid's metres, and "I/O" left of the face, clear of them); ``fem``
+(the I/O point, P1 and P2 labelled "P1", "P2", and the FEM 9.851 dual cycle through them);
 ``jobs`` (each job's path in its colour, over the FEM cycle, and a mark on its first
 location: unlabelled, the job bars in the same colours say which is which); ``crane`` (a
 point on the carriage) and ``mast`` (a line from the floor to the top) moving on ``t``.
 Labels sit on the top and the right edges and left of the I/O point, so that no two share a
-place; the jobs' names are in the bar chart (:mod:`.bars`).
+place; the jobs' names are in the bar chart (:mod:`.bars`). Marks share entities where they
+can: each entity costs about 0.1 ms of a recording.
 """
 
 from __future__ import annotations
@@ -58,10 +59,6 @@ def draw_face(
     size = max(length, height)
     rec.static("rack/face", c2.y_up())
     corners = [[0, 0], [length, 0], [length, height], [0, height], [0, 0]]
-    rec.static(
-        "rack/face/outline",
-        c2.line_strips2d([corners], line_colors=[palette.RACK_EDGE], radii=[-1.5], draw_order=2),
-    )
     if warehouse is not None:
         xs = np.arange(warehouse.bays + 1) * warehouse.bay_width
         zs = np.arange(warehouse.levels + 1) * warehouse.level_height
@@ -75,40 +72,30 @@ def draw_face(
         bays = [(x, _label(x)) for x in xs]
         levels = [(z, _label(z)) for z in zs]
         titles = ("x [m]", "z [m]")
-    lines = [[[x, 0.0], [x, height]] for x in xs] + [[[0.0, z], [length, z]] for z in zs]
+    grid = [[[x, 0.0], [x, height]] for x in xs] + [[[0.0, z], [length, z]] for z in zs]
     rec.static(
-        "rack/face/grid",
-        c2.line_strips2d(lines, line_colors=[palette.RACK_GRID], radii=[-0.6], draw_order=1),
-    )
+        "rack/face/lines",  # the outline first, then the grid
+        c2.line_strips2d([corners, *grid], line_colors=[palette.RACK_EDGE] + [palette.RACK_GRID]
+                         * len(grid), radii=[-1.5] + [-0.6] * len(grid), draw_order=1),
+    )  # fmt: skip
     pad = 0.035 * size
     # the titles: "bay" centred above the bay numbers, "level" above the level numbers (the
-    # corner above the last level has no bay number: bay numbers are at the bays' centres)
+    # corner above the last level has no bay number: bay numbers are at the bays' centres);
+    # the I/O label left of the face
     top = [(x, height + pad) for x, _ in bays] + [(length / 2, height + 2.4 * pad)]
     right = [(length + pad, z) for z, _ in levels] + [(length + pad, height + 2.4 * pad)]
+    texts = [t for _, t in bays] + [titles[0]] + [t for _, t in levels] + [titles[1]]
     rec.static(
-        "rack/face/bay_labels",
-        c2.points2d(top, radii=[0.0], labels=[t for _, t in bays] + [titles[0]],
-                    point_colors=[palette.RACK_LABEL]),
-    )  # fmt: skip
-    rec.static(
-        "rack/face/level_labels",
-        c2.points2d(right, radii=[0.0], labels=[t for _, t in levels] + [titles[1]],
-                    point_colors=[palette.RACK_LABEL]),
-    )  # fmt: skip
-    rec.static(
-        "rack/face/io",
-        c2.points2d([io], radii=[-5.0], point_colors=[palette.LIGHT], draw_order=5),
-    )
-    rec.static(
-        "rack/face/io_label",
-        c2.points2d([(io[0] - 1.5 * pad, io[1])], radii=[0.0], labels=["I/O"],
-                    point_colors=[palette.LIGHT]),
+        "rack/face/labels",
+        c2.points2d([*top, *right, (io[0] - 1.5 * pad, io[1])], radii=[0.0],
+                    labels=[*texts, "I/O"],
+                    point_colors=[palette.RACK_LABEL] * len(texts) + [palette.LIGHT]),
     )  # fmt: skip
     p1, p2 = fem
     rec.static(
-        "rack/face/fem",
-        c2.points2d([p1, p2], labels=["P1", "P2"], radii=[-4.0], point_colors=[palette.FEM],
-                    draw_order=5),
+        "rack/face/fem",  # the I/O point, P1, P2, and the FEM dual cycle through them
+        c2.points2d([io, p1, p2], labels=["", "P1", "P2"], radii=[-5.0, -4.0, -4.0],
+                    point_colors=[palette.LIGHT, palette.FEM, palette.FEM], draw_order=5),
         c2.line_strips2d([[io, p1, p2, io]], line_colors=[palette.FEM], radii=[-1.0],
                          draw_order=2.5),
     )  # fmt: skip
@@ -128,13 +115,16 @@ def draw_jobs(rec: Recording, paths: Sequence[Sequence[Point]]) -> None:
 
 def draw_crane(rec: Recording, t: np.ndarray, x: np.ndarray, z: np.ndarray, height: float) -> None:
     """The crane on ``t``: a point on its carriage and its mast, floor to top."""
-    rec.static(
-        "rack/face/crane", c2.points2d(radii=[-6.0], point_colors=[palette.NOW], draw_order=7)
+    rec.columns(
+        "rack/face/crane",
+        t,
+        c2.positions2d_column(np.c_[x, z]),
+        style=c2.points2d(radii=[-6.0], point_colors=[palette.NOW], draw_order=7),
     )
-    rec.columns("rack/face/crane", t, c2.positions2d_column(np.c_[x, z]))
-    rec.static(
+    rec.columns(
         "rack/face/mast",
-        c2.line_strips2d([[[0.0, 0.0], [0.0, height]]], line_colors=[palette.NOW],
-                         radii=[-2.0], draw_order=6),
+        t,
+        c.translation_column(np.c_[x, 0 * x, 0 * x]),
+        style=c2.line_strips2d([[[0.0, 0.0], [0.0, height]]], line_colors=[palette.NOW],
+                               radii=[-2.0], draw_order=6),
     )  # fmt: skip
-    rec.columns("rack/face/mast", t, c.translation_column(np.c_[x, 0 * x, 0 * x]))

@@ -45,8 +45,19 @@ class Recording:
         )
         rr.bindings.log_arrow_msg(entity, merged, True, self._native)
 
-    def columns(self, entity: str, t: np.ndarray, components: Components) -> None:
-        """One row per sample of ``components`` (``*_column`` batches) at times ``t`` [s]."""
+    def columns(
+        self, entity: str, t: np.ndarray, components: Components, style: Components | None = None
+    ) -> None:
+        """One row per sample of ``components`` (``*_column`` batches) at times ``t`` [s],
+        after ``style`` (the entity's static batches: names, colours, sizes), if given.
+
+        Putting the style on the first row of the data's own chunk instead (null after it; the
+        viewer's latest-at carries it on, checked) was measured no cheaper with rerun-sdk 0.41:
+        the null columns cost their offsets on every row. Each styled entity costs about
+        0.1 ms of a recording, to log and to encode.
+        """
+        if style:
+            self.static(entity, style)
         # the same conversion as ``rr.TimeColumn(TIMELINE, duration=t)``
         ns = (np.asarray(t, dtype=np.float64) * 1e9).astype("timedelta64[ns]")
         times = {TIMELINE: pa.array(ns, type=pa.duration("ns"))}

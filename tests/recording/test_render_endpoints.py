@@ -95,8 +95,15 @@ def test_cycle_time_recording(service, renderer, tmp_path, accelerations):
     assert "Points2D:labels" not in rec.static["/rack/face/crane"]
     # a metric grid (no warehouse): 10 m squares, their metres on the top and right edges
     points, texts = face_labels(rec)
-    assert texts[:12] == [f"{x:g}" for x in range(0, 101, 10)] + ["x [m]"]
-    assert "x [m]" in texts and "z [m]" in texts and "I/O" in texts
+    assert texts == [f"{x:g}" for x in range(0, 101, 10)] + [
+        "0",
+        "10",
+        "20",
+        "30",
+        "I/O",
+        "P1",
+        "P2",
+    ]
     assert_apart(points, 0.02 * max(L, H))
     # the bars: one per job, heights in proportion, in the colours of the paths, labelled
     half = np.asarray(rec.value("/jobs/chart/bars", "Boxes2D:half_sizes"))
@@ -156,11 +163,13 @@ def test_cycle_time_of_the_warehouse_shows_its_bays_and_levels(service, renderer
     assert np.allclose(verticals, np.arange(wh.bays + 1) * wh.bay_width, atol=1e-5)
     assert np.allclose(horizontals, np.arange(wh.levels + 1) * wh.level_height, atol=1e-5)
     texts = rec.value("/rack/face/labels", "Points2D:labels")
-    bays = [str(i) for i in range(wh.bays)] + ["bay"]
-    levels = [str(k) for k in range(wh.levels)] + ["level"]
+    bays = [str(i) for i in range(wh.bays)]
+    levels = [str(k) for k in range(wh.levels)]
     assert texts == [*bays, *levels, "I/O"]
     points, _ = face_labels(rec)
     assert_apart(points, 0.02 * out["rack"]["length"])
+    # shown although more than 30: the viewer would hide them all otherwise
+    assert rec.value("/rack/face/labels", "Points2D:show_labels") == [True]
 
 
 # ---------------------------------------------------------------------------- /simulate

@@ -122,7 +122,8 @@ def _cycle_time(jobs: bool) -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.Spatial2DView(
                     origin="/rack",
-                    name="Rack face from the aisle (x →, z ↑; I/O at 0, 0; crane: red, play t)",
+                    name="Rack face from the aisle (x →, z ↑), bays and levels or metres on "
+                    "the top and right edges; crane red (play t)",
                 ),
                 rrb.TimeSeriesView(
                     origin="/crane", name="Crane position [m] over t", axis_x=_WHOLE_TIME

@@ -7,7 +7,8 @@ the face's own (x, z) [m].
 
 Entities under ``/rack/face``: ``lines`` (the outline, then the grid: the configured
 warehouse's bays and levels with ``warehouse: true``, else a metric grid); ``labels`` (the bay
-and level numbers, or the grid's metres, and "I/O" left of the face, clear of them); ``fem``
+and level numbers, or the grid's metres, on the top and right edges, and "I/O" left of the
+face, clear of them); ``fem``
 (the I/O point, P1 and P2 labelled "P1", "P2", and the FEM 9.851 dual cycle through them);
 ``jobs`` (each job's path in its colour, over the FEM cycle, and a mark on its first
 location: unlabelled, the job bars in the same colours say which is which); ``crane`` (a
@@ -34,6 +35,11 @@ Point = tuple[float, float]
 
 #: Lines of the metric grid along the longer side of a face without a warehouse.
 METRIC_LINES = 10
+#: Most bay and level numbers on the face (beyond, every k-th): the viewer hides all the
+#: labels of an entity past about 30 of them unless told to show them, and 20 numbers fill the
+#: top edge of a full-width face.
+MAX_BAY_LABELS = 20
+MAX_LEVEL_LABELS = 12
 
 
 def _nice_step(span: float, lines: int) -> float:
@@ -62,16 +68,17 @@ def draw_face(
     if warehouse is not None:
         xs = np.arange(warehouse.bays + 1) * warehouse.bay_width
         zs = np.arange(warehouse.levels + 1) * warehouse.level_height
-        bays = [((i + 0.5) * warehouse.bay_width, str(i)) for i in range(warehouse.bays)]
-        levels = [((k + 0.5) * warehouse.level_height, str(k)) for k in range(warehouse.levels)]
-        titles = ("bay", "level")
+        # every bay and level numbered while they fit side by side, else every k-th
+        kb, kl = -(-warehouse.bays // MAX_BAY_LABELS), -(-warehouse.levels // MAX_LEVEL_LABELS)
+        bays = [((i + 0.5) * warehouse.bay_width, str(i)) for i in range(0, warehouse.bays, kb)]
+        levels = [((k + 0.5) * warehouse.level_height, str(k))
+                  for k in range(0, warehouse.levels, kl)]  # fmt: skip
     else:
         step = _nice_step(size, METRIC_LINES)  # square cells: the face is drawn to scale
         xs = np.arange(0.0, length + 1e-9 * size, step)
         zs = np.arange(0.0, height + 1e-9 * size, step)
         bays = [(x, _label(x)) for x in xs]
         levels = [(z, _label(z)) for z in zs]
-        titles = ("x [m]", "z [m]")
     grid = [[[x, 0.0], [x, height]] for x in xs] + [[[0.0, z], [length, z]] for z in zs]
     rec.static(
         "rack/face/lines",  # the outline first, then the grid
@@ -79,22 +86,23 @@ def draw_face(
                          * len(grid), radii=[-1.5] + [-0.6] * len(grid), draw_order=1),
     )  # fmt: skip
     pad = 0.035 * size
-    # the titles: "bay" centred above the bay numbers, "level" above the level numbers (the
-    # corner above the last level has no bay number: bay numbers are at the bays' centres);
-    # the I/O label left of the face
-    top = [(x, height + pad) for x, _ in bays] + [(length / 2, height + 2.4 * pad)]
-    right = [(length + pad, z) for z, _ in levels] + [(length + pad, height + 2.4 * pad)]
-    texts = [t for _, t in bays] + [titles[0]] + [t for _, t in levels] + [titles[1]]
+    # numbers on the top and right edges, "I/O" left of the face; no titles: the view's name
+    # says what the numbers are (a title past the last number was cut at the panel's edge,
+    # which the view fits to the points, not to their labels' text)
+    top = [(x, height + pad) for x, _ in bays]
+    right = [(length + pad, z) for z, _ in levels]
+    texts = [t for _, t in bays] + [t for _, t in levels]
     rec.static(
         "rack/face/labels",
         c2.points2d([*top, *right, (io[0] - 1.5 * pad, io[1])], radii=[0.0],
-                    labels=[*texts, "I/O"],
+                    labels=[*texts, "I/O"], show_labels=True,
                     point_colors=[palette.RACK_LABEL] * len(texts) + [palette.LIGHT]),
     )  # fmt: skip
     p1, p2 = fem
     rec.static(
         "rack/face/fem",  # the I/O point, P1, P2, and the FEM dual cycle through them
-        c2.points2d([io, p1, p2], labels=["", "P1", "P2"], radii=[-5.0, -4.0, -4.0],
+        c2.points2d([io, p1, p2], labels=["", "P1", "P2"], radii=[-4.5],
+                    show_labels=True,
                     point_colors=[palette.LIGHT, palette.FEM, palette.FEM], draw_order=5),
         c2.line_strips2d([[io, p1, p2, io]], line_colors=[palette.FEM], radii=[-1.0],
                          draw_order=2.5),

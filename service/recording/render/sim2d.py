@@ -167,7 +167,9 @@ def draw_plane(rec: Recording, request: SimulateRequest, out: SimulateResponse) 
     )
     rec.static(
         "sim2d/scene/marks",
-        c2.points2d(points, labels=labels, radii=radii, point_colors=colors, draw_order=7),
+        c2.points2d(
+            points, labels=labels, show_labels=True, radii=radii, point_colors=colors, draw_order=7
+        ),
     )
     moved = np.zeros((len(p), 3))
     moved[:, :2] = p

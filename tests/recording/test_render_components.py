@@ -47,7 +47,6 @@ STATIC = [
      rr.Arrows3D(origins=P, vectors=P, colors=[RGB], labels=["n", "m"])),
     ("transform", c.transform3d([1, 2, 3], 0.5), rr.Transform3D(translation=[1, 2, 3], scale=0.5)),
     ("bar chart", c.bar_chart([3.0, 1.5, 2.0]), rr.BarChart(np.array([3.0, 1.5, 2.0]))),
-    ("view coordinates", c.view_coordinates_z_up(), rr.ViewCoordinates.RIGHT_HAND_Z_UP),
     ("series unaggregated", c.series_lines(["a"], [RGB], [1.5], aggregate=False),
      rr.SeriesLines(names=["a"], colors=[RGB], widths=[1.5], aggregation_policy="Off")),
     ("series points", c.series_points(["a", "b"], [RGB, RGBA], "diamond", 6.0),

@@ -10,10 +10,11 @@ and ``/summary`` (the results in a table); ``/error`` when the endpoint's drawin
 recording is still complete, on the documents-only layout). The drawings, one module per
 endpoint, each ``draw(rec, job, ctx)``, are found through the endpoint registry
 (``service.endpoints.ENDPOINTS[endpoint].render``): :mod:`.plan`, :mod:`.cycle_time`,
-:mod:`.distance`, :mod:`.simulate`. Their module docstrings list their entities; ``/`` holds
-the view coordinates (+z up) when a 3D view is rooted there (the axis space of a /plan, the
-rack face of a /cycle-time): the views rooted at ``/distance``, ``/sim`` and ``/warehouse``
-look the same without them (checked with the viewer: identical frames). A blueprint opens
+:mod:`.distance`, :mod:`.simulate`. Their module docstrings list their entities. No recording
+logs view coordinates: every 3D view is rooted below ``/`` (``/space``, ``/distance``,
+``/sim``, ``/warehouse``) and looks the same without them (checked with the viewer), and the
+2D views (the /cycle-time rack face, a planar /simulate) turn their scene y-up themselves
+(:mod:`.components2d`). A blueprint opens
 the viewer on the endpoint's layout (:mod:`.layouts`).
 
 How a recording is made (each step measured with rerun-sdk 0.41, see ``bench/bench_render.py``):

@@ -109,13 +109,6 @@ def text_document(text: str) -> Components:
     return _components(rr.TextDocument, text=strings([text]), media_type=strings(["text/markdown"]))
 
 
-@functools.cache
-def view_coordinates_z_up() -> Components:
-    """``rr.ViewCoordinates.RIGHT_HAND_Z_UP`` (see ``core.conventions``)."""
-    batches = rr.ViewCoordinates.RIGHT_HAND_Z_UP.as_component_batches()
-    return {b.component_descriptor(): b.as_arrow_array() for b in batches}
-
-
 def series_lines(
     names: Sequence[str], line_colors: Sequence[Color], widths=None, *, aggregate: bool = True
 ) -> Components:

@@ -9,16 +9,18 @@ Entities, for each quantity ``q`` of position, velocity, acceleration (and jerk 
   them, evenly picked, beyond that). The samples lie on the profile, so the line through
   all rows is the profile's; a marker size per row (0 off the samples) draws the points. As a
   second entity the samples cost a sixth of the recording's budget (two more log calls per
-  plot). "curve" sorts before the marks: the legend lists the axes first;
-- ``/plan/q/limits``: the limits as dashed lines (:mod:`.plan_marks`);
+  plot). After the axes' series, the limits as dashed lines (:mod:`.plan_marks`: NaN off
+  their dashes, the profile evaluated at the dashes' instants too). "curve" sorts before the
+  marks: the legend lists the axes first;
 - ``/plan/position/waypoints`` and ``/plan/velocity/waypoints``: each waypoint (diamonds) at
   its time, at its position and at the velocity chosen there; ``/plan/position/overshoot``:
   the extreme of an axis that overshoots (triangles);
 - ``/plan/q/contact``: a crane move's first contact with the rack, a red vertical line.
 
-``/phases/<axis>``: the phase lanes. ``/family/q`` (series ``k`` is member ``k // shown``,
-axis ``k % shown``, each in its own colour), ``/space`` (2 or 3 axes: the path, its ends, the
-waypoints and a point moving along it), and for the crane's axes the warehouse
+``/phases/<axis>``: the phase lanes of a state-to-state plan. ``/family/q`` (series ``k`` is
+member ``k // shown``, axis ``k % shown``, each in its own colour), ``/space`` (2 or 3 axes:
+the path, its ends, the waypoints and a point moving along it), and for the crane's axes the
+warehouse
 (:mod:`.crane`) instead of the axis space. The curves and the animations use the dense grid,
 so a plan asked with 5 samples moves as smoothly as one with 101.
 """

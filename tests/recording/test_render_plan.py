@@ -160,17 +160,18 @@ def test_jerk_limited_plan_shows_jerk_limits_phases_and_summary(service, rendere
     assert_curves_are_the_plan(service, JERK, out, rec)
     _, jerk = sample_marks(rec, "jerk")
     assert np.array_equal(jerk.T, out["samples"]["jerk"])
-    # limits: dashed lines at ±limit per axis (NaN between the dashes), named once per axis
+    # limits: dashed lines at ±limit for each axis where the limit binds (NaN between the
+    # dashes), the two named once; none for an axis it does not bind
     for quantity, limit in (("velocity", [2, 1]), ("acceleration", [1, 1]), ("jerk", [2, 2])):
+        binding = [i for i in range(2) if quantity in {p["limit"] for p in out["phases"][i]}]
+        assert binding, quantity  # the example binds each limit on axis 0 at least
         names, lines = limit_lines(rec, quantity)
-        assert lines.shape[1] == len(names) == 4
+        assert lines.shape[1] == len(names) == 2 * len(binding)
         assert np.isnan(lines).any()
-        for i in range(2):
-            assert np.nanmax(lines[:, 2 * i]) == limit[i] and np.nanmin(lines[:, 2 * i]) == limit[i]
-            assert np.nanmax(lines[:, 2 * i + 1]) == -limit[i]
-            binds = quantity in {p["limit"] for p in out["phases"][i]}
-            assert names[2 * i] == names[2 * i + 1]
-            assert names[2 * i].endswith(" binds") == binds, names
+        for k, i in enumerate(binding):
+            assert np.nanmax(lines[:, 2 * k]) == limit[i] == np.nanmin(lines[:, 2 * k])
+            assert np.nanmax(lines[:, 2 * k + 1]) == -limit[i]
+            assert names[2 * k] == names[2 * k + 1] == f"axis {i} limit ±{limit[i]} binds"
     # phases: one lane per axis, a state per phase from its start, then nothing after arrival
     for i, phases in enumerate(out["phases"]):
         t, states = rec.series(f"/phases/{i}", "StateChange:state")

@@ -61,13 +61,15 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
     m = len(plan.axis_durations)
     labels = plan.axes if plan.axes and len(plan.axes) == m else [f"axis {i}" for i in range(m)]
     motion = Motion(plan, request)
-    dense = motion.dense()
     lim = marks.limits(plan, request, ctx.warehouse)
     bound = marks.binding(plan, lim)
     lines = {
         q: marks.limit_lines(q, lim, bound, labels) for q in plan_quantities(motion.jerk_limited)
     }
-    marked = _curves(rec, plan, motion, dense, labels, lines)
+    # the dashes' instants of the limit lines: evaluated with the dense grid, in one call
+    dashes = marks.dash_times(m, motion.end) if motion.end > 0 and any(lines.values()) else None
+    dense, on_dashes = motion.dense(None if dashes is None else dashes[0])
+    marked = _curves(rec, plan, motion, (dense, on_dashes, dashes), labels, lines)
     _waypoints(rec, plan)
     _overshoot(rec, plan, motion)
     if plan.phases is not None:  # an n-period plan's phases are its acceleration's steps
@@ -88,12 +90,14 @@ def _curves(
     rec: Recording,
     plan: PlanResponse,
     motion: Motion,
-    dense: Curves,
+    evaluated: tuple[Curves, Curves | None, tuple | None],
     labels: list[str],
     lines: dict[str, marks.LimitLines | None],
 ) -> tuple[int, int]:
     """Each quantity's entity: the profile's curves, the samples on them, the limit lines;
-    returns (samples marked, samples)."""
+    ``evaluated`` is the motion on the dense grid, at the dashes' instants, and those instants
+    with their slots. Returns (samples marked, samples)."""
+    dense, on_dashes, dashes = evaluated
     m = len(labels)
     t = np.asarray(plan.samples.time, dtype=np.float64)
     pick = slice(None)
@@ -102,8 +106,7 @@ def _curves(
     # markers small enough that a hundred of them leave the curve visible between them
     size = 3.5 if len(t[pick]) <= 30 else 2.0 if len(t[pick]) <= 150 else 1.2
     marked = t[pick]
-    dash_t = marks.dash_times(m, motion.end) if motion.end > 0.0 else np.zeros(0)
-    on_dashes = motion.at(dash_t) if any(lines.values()) else None
+    dash_t, dash_slot = dashes if dashes is not None else (np.zeros(0), np.zeros(0, int))
     grids: dict[tuple, tuple] = {}  # per (grid, with dashes): the rows' order and marks
     for quantity, unit in plan_quantities(dense.jerk is not None).items():
         linear = motion.piecewise_linear(quantity)
@@ -112,8 +115,9 @@ def _curves(
         # the rows: the curve's instants, the dashes' (limit lines only: the profile there),
         # and the samples (they lie on the curve: one entity draws the line through every row
         # and a marker at the sample rows only, a marker size per row)
-        parts_t = [tq, dash_t, marked] if limit is not None else [tq, marked]
-        key = (linear, limit is not None)
+        used = np.isin(dash_slot, limit.slot) if limit is not None else None
+        parts_t = [tq, dash_t[used], marked] if limit is not None else [tq, marked]
+        key = (linear, limit.slot if limit is not None else None)
         if key not in grids:
             rows_t = np.concatenate(parts_t)
             order = np.argsort(rows_t, kind="stable")
@@ -124,7 +128,7 @@ def _curves(
         samples = np.asarray(getattr(plan.samples, quantity), dtype=np.float64).reshape(m, -1)
         parts = [values, samples[:, pick]]
         if limit is not None:
-            parts.insert(1, getattr(on_dashes, quantity))
+            parts.insert(1, getattr(on_dashes, quantity)[:, used])
         rows = np.concatenate(parts, axis=1).T[order]
         per_series = np.broadcast_to(sizes[:, None], (sizes.size, m))
         if limit is not None:  # the limit lines: more series, NaN off their dashes

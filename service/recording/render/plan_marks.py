@@ -1,9 +1,10 @@
 """What a /plan's plots mark besides its curves: the limits, the phases, vertical markers.
 
-- **Limits** (series of ``/plan/<quantity>/curve`` after the axes'): each limit the request
-  set (``max_velocity``, ``max_acceleration``, ``max_jerk`` at ±value, ``position_limits`` at
-  min and max) as a dashed line in its axis's colour, full when the limit binds on that axis
-  (a phase's ``limit``, or for an n-period plan a peak at the limit), dimmed when it does not.
+- **Limits** (series of ``/plan/<quantity>/curve`` after the axes'): the limits that bind
+  (``max_velocity``, ``max_acceleration``, ``max_jerk`` at ±value on an axis where a phase's
+  ``limit`` is it, or for an n-period plan where a peak is at it) and ``position_limits`` (at
+  min and max), as dashed lines in the axis's colour. The limits that do not bind are in the
+  Request and the Summary's "binds" column: drawn dim they doubled the lines and the rows.
   rerun-sdk 0.41's ``SeriesLines`` has no dash style: a line's NaN breaks it (checked with the
   viewer), so a limit is its level on its dashes and NaN elsewhere, at every instant of the
   curve's entity; :func:`dash_times` adds the instants that shape the dashes (the profile is
@@ -103,12 +104,14 @@ def binding(plan: PlanResponse, lim: Limits) -> list[set[str]]:
     return out
 
 
-def dash_times(slots: int, end: float) -> np.ndarray:
+def dash_times(slots: int, end: float) -> tuple[np.ndarray, np.ndarray]:
     """[s] the instants that shape the dashes: per period and slot, the dash's start and end and
-    an instant in the gap after it (module docstring), in time order, all before ``end``."""
+    an instant in the gap after it (module docstring), in time order, all before ``end``; and
+    the slot of each."""
     frac = np.array([0.0, 0.5, 0.75]) / slots  # dash start, dash end, in the gap
     t = np.arange(DASHES)[:, None, None] + np.arange(slots)[None, :, None] / slots + frac
-    return (t * (end / DASHES)).reshape(-1)
+    slot = np.broadcast_to(np.arange(slots)[None, :, None], t.shape)
+    return (t * (end / DASHES)).reshape(-1), slot.reshape(-1)
 
 
 def dashed(
@@ -137,8 +140,9 @@ class LimitLines:
 def limit_lines(
     quantity: str, lim: Limits, bound: list[set[str]], labels: Sequence[str]
 ) -> LimitLines | None:
-    """The dashed limit lines of ``quantity``'s plot (module docstring); None without any."""
-    names, colors, levels = [], [], []
+    """The dashed limit lines of ``quantity``'s plot (module docstring): the position limits,
+    and a velocity, acceleration or jerk limit where it binds; None without any."""
+    names, colors, levels, slot = [], [], [], []
     if quantity == "position":
         if lim.position is None:
             return None
@@ -148,18 +152,21 @@ def limit_lines(
             names += [name, name]
             colors += [palette.axis(i)] * 2
             levels += [lo[i], hi[i]]
+            slot += [i, i]
     else:
         value = lim.of(quantity)
         if value is None:
             return None
         for i, label in enumerate(labels):
-            binds = quantity in bound[i]
-            name = f"{label} limit ±{g(value[i], 4)}" + (" binds" if binds else "")
-            names += [name, name]
-            colors += [palette.axis(i) if binds else palette.dim(palette.axis(i))] * 2
-            levels += [value[i], -value[i]]
-    slot = tuple(i for i in range(len(labels)) for _ in (0, 1))
-    return LimitLines(tuple(names), tuple(colors), tuple(float(x) for x in levels), slot)
+            if quantity in bound[i]:
+                name = f"{label} limit ±{g(value[i], 4)} binds"
+                names += [name, name]
+                colors += [palette.axis(i)] * 2
+                levels += [value[i], -value[i]]
+                slot += [i, i]
+    if not names:
+        return None
+    return LimitLines(tuple(names), tuple(colors), tuple(float(x) for x in levels), tuple(slot))
 
 
 def vertical(

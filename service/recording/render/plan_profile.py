@@ -147,13 +147,22 @@ class Motion:
     def dense_times(self) -> FloatArray:
         return self._grids()[1]
 
-    def dense(self) -> Curves:
-        """The motion on the dense grid, with the rows of the boundary grid."""
+    def dense(self, extra: FloatArray | None = None) -> tuple[Curves, Curves | None]:
+        """The motion on the dense grid, with the rows of the boundary grid; and at ``extra``
+        instants [s] if given (one evaluation for both: each costs ~50 µs of numpy)."""
         sparse, dense = self._grids()
-        curves = self.at(dense)
+        k = dense.size
+        both = self.at(dense if extra is None else np.concatenate([dense, extra]))
         rows = np.searchsorted(dense, sparse)  # exact: the boundary grid is in the dense one
-        return Curves(*(getattr(curves, f) for f in ("time", "position", "velocity",
-                                                      "acceleration", "jerk")), rows)  # fmt: skip
+        fields = ("position", "velocity", "acceleration", "jerk")
+
+        def part(cols: slice) -> list:
+            return [None if getattr(both, f) is None else getattr(both, f)[:, cols] for f in fields]
+
+        curves = Curves(dense, *part(slice(None, k)), rows)
+        if extra is None:
+            return curves, None
+        return curves, Curves(np.asarray(extra), *part(slice(k, None)))
 
     def extrema(self, i: int) -> tuple[float, float, float, float] | None:
         """Least and greatest position of axis ``i`` and when (``Profile.extrema``), for a

@@ -12,7 +12,7 @@ lavapipe or the viewer does not start, the tests skip and say why; the content i
 the reader-based tests (``test_render_plan.py``, ``test_render_endpoints.py``) everywhere.
 
 The screenshots go to ``tmp_path``; with ``ASRS_SCREENSHOTS_DIR`` set, also there, downscaled
-and quantised (``docs/recordings/*.png`` are made so: ``ASRS_SCREENSHOTS_DIR=docs/recordings
+and quantised (``docs/screenshots/*.png`` are made so: ``ASRS_SCREENSHOTS_DIR=docs/screenshots
 .venv/bin/python -m pytest -q tests/recording/test_render_views.py``).
 """
 

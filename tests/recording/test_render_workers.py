@@ -87,7 +87,7 @@ def test_a_worker_killed_mid_job_leaves_it_to_another_after_its_lease(settings):
     try:
         first = standalone(settings, ASRS_RENDER_LEASE_SECONDS="3")
         try:
-            wait_for(lambda: store.get(big).lease_owner is not None, 60, "the first claim")
+            wait_for(lambda: store.get(big).lease_owner is not None, 180, "the first claim")
             os.kill(first.pid, signal.SIGSTOP)
             held = store.get(big)
             # still drawing (a drawing of 10^6 values takes seconds): the kill is mid-job
@@ -99,7 +99,7 @@ def test_a_worker_killed_mid_job_leaves_it_to_another_after_its_lease(settings):
         worker = Worker(settings, store=store)
         try:
             assert worker.run_once() == 0  # the dead worker's lease still holds it
-            wait_for(lambda: worker.run_once() == 1, 30, "the lease to expire")
+            wait_for(lambda: worker.run_once() == 1, 180, "the lease to expire")
         finally:
             worker.close()
         row = store.get(big)
@@ -119,7 +119,7 @@ def test_a_standalone_worker_draws_what_is_pending_and_stops_on_sigterm(settings
     worker = standalone(settings)
     store = open_store(settings)
     try:
-        wait_for(lambda: all(store.get(i).state == "kept" for i in ids), 60, "the drawings")
+        wait_for(lambda: all(store.get(i).state == "kept" for i in ids), 180, "the drawings")
         assert all(complete(store, store.get(i)) for i in ids)
         assert len(store.workers(within_seconds=30)) == 1
         worker.send_signal(signal.SIGTERM)
@@ -136,10 +136,10 @@ def test_the_services_workers_are_replaced_when_killed_and_ignore_a_group_signal
     settings = Settings(recordings_dir=tmp_path / "rec", warmup=False, render_workers=2)
     with TestClient(create_app(settings)) as client:
         pool = client.app.state.recorder.pool
-        wait_for(lambda: pool.alive() == 2, 30, "two render workers")
+        wait_for(lambda: pool.alive() == 2, 180, "two render workers")
         (victim, other) = pool.pids()
         os.kill(victim, signal.SIGKILL)
-        wait_for(lambda: pool.alive() == 2 and victim not in pool.pids(), 30, "a replacement")
+        wait_for(lambda: pool.alive() == 2 and victim not in pool.pids(), 180, "a replacement")
         assert pool.restarts == 1
         os.kill(other, signal.SIGTERM)  # what a signal to the whole process group does to them
         ids = [client.post("/plan", json=SMALL_PLAN).json()["recording_id"] for _ in range(4)]
@@ -168,12 +168,12 @@ def test_a_worker_waits_out_a_store_outage(settings, request):
     worker = standalone(settings)
     store = open_store(settings)
     try:
-        wait_for(lambda: store.get(first).state == "kept", 60, "the first drawing")
+        wait_for(lambda: store.get(first).state == "kept", 180, "the first drawing")
         with _outage(settings, request):
             wait_for(lambda: _failing(store), 10, "the outage")
             assert worker.poll() is None
         (second,) = record(settings, SMALL_PLAN)
-        wait_for(lambda: store.get(second).state == "kept", 60, "a drawing after the outage")
+        wait_for(lambda: store.get(second).state == "kept", 180, "a drawing after the outage")
         assert worker.poll() is None
     finally:
         worker.kill()

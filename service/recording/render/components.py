@@ -92,7 +92,13 @@ def strips(lines: Sequence[Any]) -> pa.Array:
 def _per_row(values: pa.Array, rows: int) -> pa.Array:
     """``values`` (``rows * k`` instances) as ``rows`` rows of ``k`` instances each."""
     k = len(values) // rows if rows else 0
-    return pa.ListArray.from_arrays(pa.array(np.arange(rows + 1, dtype=np.int32) * k), values)
+    return pa.ListArray.from_arrays(_offsets(rows, k), values)
+
+
+@functools.lru_cache(maxsize=256)
+def _offsets(rows: int, k: int) -> pa.Array:
+    """``[0, k, 2k, ...]``: the offsets of ``rows`` rows of ``k`` (few shapes recur)."""
+    return pa.array(np.arange(rows + 1, dtype=np.int32) * k)
 
 
 # ============================================================================ archetypes
@@ -103,20 +109,47 @@ def text_document(text: str) -> Components:
     return _components(rr.TextDocument, text=strings([text]), media_type=strings(["text/markdown"]))
 
 
-@functools.cache
-def view_coordinates_z_up() -> Components:
-    """``rr.ViewCoordinates.RIGHT_HAND_Z_UP`` (see ``core.conventions``)."""
-    batches = rr.ViewCoordinates.RIGHT_HAND_Z_UP.as_component_batches()
-    return {b.component_descriptor(): b.as_arrow_array() for b in batches}
-
-
-def series_lines(names: Sequence[str], line_colors: Sequence[Color], widths=None) -> Components:
+def series_lines(
+    names: Sequence[str], line_colors: Sequence[Color], widths=None, *, aggregate: bool = True
+) -> Components:
+    """``rr.SeriesLines``; ``aggregate=False`` (policy ``Off``) keeps every point of a line
+    whose points share a time (a vertical line: the default policy averages them)."""
     return _components(
         rr.SeriesLines,
         names=strings(names),
         colors=colors(line_colors),
         widths=None if widths is None else floats(widths),
+        aggregation_policy=None if aggregate else pa.array([_AGGREGATION_OFF], type=pa.uint8()),
     )
+
+
+#: ``rr.components.AggregationPolicy.Off`` as Rerun stores it (uint8).
+_AGGREGATION_OFF = 1
+#: ``rr.components.MarkerShape`` values by name, as Rerun stores them (uint8).
+MARKERS = {"circle": 1, "diamond": 2, "square": 3, "cross": 4, "plus": 5, "up": 6, "down": 7}
+
+
+def series_points(
+    names: Sequence[str],
+    point_colors: Sequence[Color],
+    marker: str | None,
+    size: float | None = None,
+) -> Components:
+    """``rr.SeriesPoints``: one marker shape (none: the view's default) and size [ui points]
+    for every series. Without ``size``, a per-row :func:`marker_sizes_column` sizes them (a
+    static size would win over it)."""
+    return _components(
+        rr.SeriesPoints,
+        names=strings(names),
+        colors=colors(point_colors),
+        markers=None if marker is None else pa.array([MARKERS[marker]] * len(names), pa.uint8()),
+        marker_sizes=None if size is None else floats([size] * len(names)),
+    )
+
+
+def state_configuration(values: Sequence[str], state_colors: Sequence[Color]) -> Components:
+    """``rr.StateConfiguration``: the colour of each state value of a state timeline lane."""
+    return _components(rr.StateConfiguration, values=strings(values), colors=colors(state_colors))
 
 
 def points3d(
@@ -278,6 +311,17 @@ def box_centers_column(centers: np.ndarray) -> Components:
 def translation_column(translations: np.ndarray) -> Components:
     """One ``Transform3D`` translation per sample, shape (k, 3)."""
     return _components(rr.Transform3D, translation=_per_row(vec3(translations), len(translations)))
+
+
+def marker_sizes_column(sizes: np.ndarray) -> Components:
+    """``sizes[k, i]``: the marker size [ui points] of series ``i`` at row ``k`` (0: none)."""
+    v = np.ascontiguousarray(sizes, dtype=np.float32)
+    return _components(rr.SeriesPoints, marker_sizes=_per_row(floats(v), v.shape[0]))
+
+
+def state_change_column(states: Sequence[str]) -> Components:
+    """One ``StateChange`` per sample: the lane is in ``states[k]`` from sample ``k`` on."""
+    return _components(rr.StateChange, state=_per_row(strings(states), len(states)))
 
 
 def text_log_column(texts: Sequence[str]) -> Components:

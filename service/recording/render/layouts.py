@@ -13,14 +13,16 @@ the app's one blueprint, which they are).
 
 from __future__ import annotations
 
+import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import rerun as rr
 import rerun.blueprint as rrb
 
-from service.recording.render import rrd
+from service.recording.render import palette, rrd
 from service.recording.render.writer import APP_ID
 
 #: The crane's axis names in a /plan response (``axes``) when its axes were planned.
@@ -28,6 +30,23 @@ CRANE_AXES = ["travel", "lift", "fork"]
 #: The documents-only layout: an endpoint without a drawing, or whose drawing failed.
 DOCUMENTS = "documents"
 PLAN_QUANTITIES = {"position": "m", "velocity": "m/s", "acceleration": "m/s²"}
+JERK_UNIT = "m/s³"
+
+
+def plan_quantities(jerk: bool) -> dict[str, str]:
+    """The plotted quantities of a /plan and their units (jerk with ``max_jerk``)."""
+    return {**PLAN_QUANTITIES, "jerk": JERK_UNIT} if jerk else PLAN_QUANTITIES
+
+
+#: What every /plan curve entity shares, as the plots' defaults (not logged per recording):
+#: no aggregation (the viewer averages the points within a pixel otherwise, and the instants
+#: 1 ns apart at a step became one, drawn as a ramp), round markers at the samples.
+CURVE_DEFAULTS = [
+    rr.SeriesLines.from_fields(aggregation_policy="off"),
+    rr.SeriesPoints.from_fields(markers="circle"),
+]
+#: The point moving along the path in axis space: red, of a fixed size on screen.
+SPACE_POINT = rr.Points3D.from_fields(colors=[palette.NOW], radii=[-7.0])
 
 #: The blueprint and selection panels start collapsed: the views get the room.
 _PANELS = (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))
@@ -39,22 +58,33 @@ _WHOLE_TIME = rrb.archetypes.TimeAxis(
 )
 
 
-def key(endpoint: str, response: Any) -> str:
-    """Which layout fits the recording of ``response`` (a validated response model)."""
+def key(endpoint: str, response: Any, request: Any = None) -> str:
+    """Which layout fits the recording of ``response`` (a validated response model) to
+    ``request`` (a planar /simulate is drawn in 2D: its plane is the request's)."""
     if endpoint == "cycle-time":
         return "cycle-time+jobs" if response.jobs else "cycle-time"
     if endpoint == "plan":
-        name = "plan"
-        if response.alternatives:
-            name += "+family"
+        where = ""
         if response.axes == CRANE_AXES:
-            name += "+crane"
-        elif 2 <= len(response.n) <= 3:
-            name += "+space"
-        return name
+            where = "crane"
+        elif 2 <= len(response.axis_durations) <= 3:
+            where = "space"
+        kind = "jerk" if response.samples.jerk is not None else ""
+        kind = kind or ("phases" if response.phases is not None else "")
+        return _plan_key(kind, bool(response.alternatives), where)
+    if endpoint == "simulate" and getattr(request, "plane", None):
+        return f"simulate+{request.plane}"
     if endpoint in ("distance", "simulate"):
         return endpoint
     return DOCUMENTS
+
+
+def _plan_key(kind: str, family: bool, where: str) -> str:
+    """``plan[+phases|+jerk][+family][+space|+crane]``: the plots of a /plan (a state-to-state
+    plan's phase lanes, and a jerk plot with them) and the views beside them."""
+    return (
+        "plan" + (f"+{kind}" if kind else "") + "+family" * family + (f"+{where}" if where else "")
+    )
 
 
 def names() -> tuple[str, ...]:
@@ -80,80 +110,99 @@ def _documents(*first: rrb.View) -> rrb.Tabs:
 
 
 def _cycle_time(jobs: bool) -> rrb.Blueprint:
+    """Left: the rack face (2D, fitted to its panel) over the crane's x and z; right: the
+    documents, the crane's events and the job bars."""
     right: list[Any] = [_documents(), rrb.TextLogView(origin="/crane/events", name="Crane events")]
+    shares = [5.0, 2.5]
     if jobs:
-        right.append(rrb.BarChartView(origin="/jobs/cycle_time", name="Job cycle times [s]"))
+        right.append(rrb.Spatial2DView(origin="/jobs", name="Job cycle times [s]"))
+        shares.append(3.5)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(
-                    origin="/",
-                    contents="/rack/**",
-                    name="Rack face (x along the aisle, z up; I/O at 0, 0)",
-                    eye_controls=rrb.EyeControls3D(
-                        position=[0.0, -0.9, 0.03], look_target=[0.0, 0.0, 0.0], eye_up=[0, 0, 1]
-                    ),
-                    line_grid=rrb.LineGrid3D(visible=False),  # edge-on, it would cut the face
+                rrb.Spatial2DView(
+                    origin="/rack",
+                    name="Rack face from the aisle (x →, z ↑), bays and levels or metres on "
+                    "the top and right edges; crane red (play t)",
                 ),
                 rrb.TimeSeriesView(
                     origin="/crane", name="Crane position [m] over t", axis_x=_WHOLE_TIME
                 ),
                 row_shares=[3, 2],
             ),
-            rrb.Vertical(*right),
+            rrb.Vertical(*right, row_shares=shares),
             column_shares=[3, 2],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
 
 
-def _plan(family: bool, space: bool, crane: bool = False) -> rrb.Blueprint:
+def _plan(kind: str, family: bool, where: str) -> rrb.Blueprint:
+    """Left: one plot per quantity and the phase lanes; right: the documents, then the crane,
+    the family and the axis space. The Summary gets the largest share on the right: it holds
+    the per-axis table without scrolling."""
     right: list[Any] = [_documents()]
-    if crane:
+    shares = [6.0]
+    if where == "crane":
         right.append(
             rrb.Spatial3DView(
                 origin="/warehouse",
-                name="Crane in the rack (play t)",
+                name="Crane (play t): mast yellow, carriage orange, fork red, camera cyan",
                 line_grid=rrb.LineGrid3D(visible=False),
-            )
-        )
-    if family:
-        right.append(
-            rrb.Tabs(
-                *(
-                    rrb.TimeSeriesView(origin=f"/family/{q}", name=f"compare_n: {q} [{u}]")
-                    for q, u in PLAN_QUANTITIES.items()
-                )
-            )
-        )
-    if space:
-        right.append(
-            rrb.Spatial3DView(
-                origin="/",
-                contents="/space/**",
-                name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
+                # Following the carriage, the eye keeps the offset position - look_target
+                # from it (checked with the viewer): ahead of the crane, on the aisle's right
+                # side, above it, so that the camera (on the carriage's +x face), the fork and
+                # the left rack it reaches into face the eye.
                 eye_controls=rrb.EyeControls3D(
-                    position=[0.3, -0.55, 0.38], look_target=[0, 0, 0], eye_up=[0, 0, 1]
+                    position=[5.5, -2.8, 3.3],
+                    look_target=[0.0, 0.0, 0.0],
+                    eye_up=[0, 0, 1],
+                    tracking_entity="/warehouse/crane/carriage",
                 ),
-                line_grid=rrb.LineGrid3D(visible=False),
             )
         )
+        shares = [7.0, 5.0]
+    space = rrb.Spatial3DView(
+        origin="/space",
+        name="Path in axis space (axis 0 → x, 1 → y, 2 → z)",
+        eye_controls=rrb.EyeControls3D(eye_up=[0, 0, 1]),
+        overrides={"/space/point": SPACE_POINT},
+        line_grid=rrb.LineGrid3D(visible=False),
+    )
+    if family:  # the family's plots, the axis space as one more tab: the Summary keeps room
+        family_tabs: list[Any] = [
+            rrb.TimeSeriesView(origin=f"/family/{q}", name=f"compare_n: {q} [{u}]")
+            for q, u in PLAN_QUANTITIES.items()
+        ]
+        right.append(rrb.Tabs(*family_tabs, *([space] if where == "space" else [])))
+        shares.append(4.0)
+    elif where == "space":
+        right.append(space)
+        shares.append(3.0)
+    plots: list[Any] = [
+        rrb.TimeSeriesView(
+            origin=f"/plan/{q}",
+            name=f"{q.capitalize()} [{u}]",
+            axis_x=_WHOLE_TIME,
+            defaults=CURVE_DEFAULTS,
+        )
+        for q, u in plan_quantities(kind == "jerk").items()
+    ]
+    plot_shares = [3.0] * len(plots)
+    if kind:
+        plots.append(
+            rrb.StateTimelineView(origin="/phases", name="Phases per axis", time_view=_WHOLE_TIME)
+        )
+        plot_shares.append(2.2)
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(
-                *(
-                    rrb.TimeSeriesView(
-                        origin=f"/plan/{q}", name=f"{q.capitalize()} [{u}]", axis_x=_WHOLE_TIME
-                    )
-                    for q, u in PLAN_QUANTITIES.items()
-                )
-            ),
-            rrb.Vertical(*right),
+            rrb.Vertical(*plots, row_shares=plot_shares),
+            rrb.Vertical(*right, row_shares=shares),
             column_shares=[3, 2],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
 
 
@@ -169,16 +218,35 @@ def _distance() -> rrb.Blueprint:
     )
 
 
-def _simulate() -> rrb.Blueprint:
+def _simulate(plane: str | None = None) -> rrb.Blueprint:
+    """The scene (3D, or for a planar request 2D seen along the locked axis) beside the
+    documents and the contacts."""
+    if plane is None:
+        scene: Any = rrb.Spatial3DView(origin="/sim", name="Body, obstacles, path, contacts")
+    else:
+        a, b = sim2d_axes(plane)
+        along = ({"x", "y", "z"} - {a, b}).pop()
+        scene = rrb.Spatial2DView(
+            origin="/sim2d", name=f"Seen along {along} (play t): {a} →, {b} ↑; contacts red"
+        )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/sim", name="Body, obstacles, path, contacts"),
-            rrb.Vertical(_documents(), rrb.TextLogView(origin="/sim/events", name="Contacts")),
+            scene,
+            rrb.Vertical(
+                _documents(),
+                rrb.TextLogView(origin="/sim/events", name="Contacts"),
+                row_shares=[3, 1],
+            ),
             column_shares=[3, 1],
         ),
         *_PANELS,
-        rrb.TimePanel(timeline="t"),
+        rrb.TimePanel(timeline="t", state="collapsed"),
     )
+
+
+def sim2d_axes(plane: str) -> tuple[str, str]:
+    """The two free axes of ``plane`` ("xy" → x, y), as the 2D view shows them."""
+    return plane[0], plane[1]
 
 
 def _documents_only() -> rrb.Blueprint:
@@ -188,13 +256,15 @@ def _documents_only() -> rrb.Blueprint:
 _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
     "cycle-time": lambda: _cycle_time(jobs=False),
     "cycle-time+jobs": lambda: _cycle_time(jobs=True),
-    "plan": lambda: _plan(family=False, space=False),
-    "plan+family": lambda: _plan(family=True, space=False),
-    "plan+space": lambda: _plan(family=False, space=True),
-    "plan+family+space": lambda: _plan(family=True, space=True),
-    "plan+crane": lambda: _plan(family=False, space=False, crane=True),
-    "plan+family+crane": lambda: _plan(family=True, space=False, crane=True),
+    **{
+        _plan_key(kind, family, where): functools.partial(_plan, kind, family, where)
+        for kind in ("", "phases", "jerk")
+        for family in (False, True)
+        for where in ("", "space", "crane")
+        if not (kind and family)  # compare_n is the n-period family's, phases are not
+    },
     "distance": _distance,
     "simulate": _simulate,
+    **{f"simulate+{p}": functools.partial(_simulate, p) for p in ("xy", "xz", "yz")},
     DOCUMENTS: _documents_only,
 }

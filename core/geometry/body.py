@@ -52,15 +52,6 @@ def _array(value: ArrayLike, name: str, shapes: tuple[tuple[int, ...], ...]) -> 
     return x
 
 
-#: True once ``core.geometry.warmup`` has compiled the kernels and frozen their signatures.
-_frozen = False
-
-
-def _freeze() -> None:
-    global _frozen
-    _frozen = True
-
-
 def _canonical(position: ArrayLike, quat: ArrayLike, margin: object) -> tuple:
     """Convert the pose arguments to the kernels' types (C-contiguous float64, float)."""
     p = _array(position, "position", _POSITION_SHAPES)
@@ -174,19 +165,7 @@ class Body:
         row = template.copy()
         q = _IDENTITY_QUAT if quat_xyzw is None else quat_xyzw
         lin = None
-        if linear is None and _frozen:
-            # after warm-up the kernels compile nothing new: any other argument type (list,
-            # int or float32 array, read-only or strided array) raises TypeError at once
-            try:
-                if verts is None:
-                    status = _pack_rigid(row, position, q, margin)
-                else:
-                    status = _pack_vertices(row, verts, position, q, margin)
-            except (TypeError, ValueError):  # ValueError: an object numba cannot type
-                position, q, margin, lin, status = _pack_slow(
-                    row, verts, position, q, linear, margin
-                )
-        elif (
+        if (
             linear is None
             and type(position) is _ndarray
             and type(q) is _ndarray
@@ -200,13 +179,17 @@ class Body:
                     status = _pack_rigid(row, position, q, margin)
                 else:
                     status = _pack_vertices(row, verts, position, q, margin)
-            except Exception:
+            except (TypeError, ValueError):
                 # other array layouts (read-only, strided, 2-D): numba refuses them once
                 # warm-up froze the kernels; convert and retry
                 position, q, margin, lin, status = _pack_slow(
                     row, verts, position, q, linear, margin
                 )
         else:
+            # Anything else (lists and tuples from the wire, ints, a linear map) is converted
+            # first. Never hand such arguments to a frozen kernel to see whether it takes them:
+            # numba then types every argument, searches conversions and formats the mismatch
+            # before raising, ~100 µs a call, 10x the conversion itself.
             position, q, margin, lin, status = _pack_slow(row, verts, position, q, linear, margin)
         if status:
             raise _pack_error(status, position, q, lin, margin)

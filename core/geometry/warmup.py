@@ -13,7 +13,6 @@ import time
 import numpy as np
 
 from core.geometry import _kernels as _k
-from core.geometry import body as _body
 from core.geometry.body import Body
 from core.geometry.gjk import _distance_general, distance
 from core.geometry.scene import scene_distance
@@ -63,7 +62,6 @@ def warmup() -> float:
     # retry) instead of compiling a new specialisation in the middle of a request.
     for kernel in (_k.pack_rigid, _k.pack_vertices, _k.pack_full, _k.pair, _k.pair_nv, _k.scene):
         kernel.disable_compile()
-    _body._freeze()
     _done = True
     return time.perf_counter() - t0
 

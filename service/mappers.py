@@ -8,19 +8,25 @@ field's path in the request body so that a 422 points at the exact field.
 
 Sections, one per endpoint, each in clearly named functions:
 
-- distance: ``distance_call`` (request -> core call), ``distance_response`` (core -> wire).
+- distance: ``distance_call`` (request -> core call), ``distance_pair_response`` and
+  ``distance_scene_response`` (core -> wire). A scene's obstacles are mapped as columns
+  (``distance_obstacles_to_core`` -> ``core.geometry.pack_bodies``) and its results written as
+  columns: no Python object per obstacle on either side, no pydantic model per result.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from itertools import chain, repeat
+from operator import is_not, itemgetter
 from typing import Any
 
 import numpy as np
 
 from core import geometry as g
 from core.errors import InvalidInput
+from core.geometry import shapes as sh
 from schemas import distance as wire
 
 # ==== distance (POST /distance) ==================================================================
@@ -123,7 +129,7 @@ class DistanceCall:
 
     a: Any
     b: Any | None
-    obstacles: list[Any] | None
+    obstacles: g.Obstacles | None
     options: dict[str, Any] = field(default_factory=dict)
     max_distance: float | None = None
 
@@ -138,12 +144,109 @@ def distance_call(req: wire.DistanceRequest) -> DistanceCall:
     a = distance_body_to_core(req.a, ("a",))
     if req.b is not None:
         return DistanceCall(a, distance_body_to_core(req.b, ("b",)), None, options)
-    shapes: dict[tuple[Any, ...], Any] = {}
-    obstacles = [
-        distance_body_to_core(ob, ("obstacles", i), shapes)
-        for i, ob in enumerate(req.obstacles or ())
-    ]
+    obstacles = distance_obstacles_to_core(req.obstacles or ())
     return DistanceCall(a, None, obstacles, options, req.max_distance)
+
+
+_CODES = {
+    "sphere": sh.S_SPHERE,
+    "box": sh.S_BOX,
+    "cylinder": sh.S_CYLINDER,
+    "cone": sh.S_CONE,
+    "capsule": sh.S_CAPSULE,
+    "convex": sh.S_HULL,
+    "polygon": sh.S_POLYGON,
+    "circle": sh.S_CIRCLE,
+}
+_shape, _kind, _position, _quat = (
+    itemgetter(k) for k in ("shape", "kind", "position", "quat_xyzw")
+)
+_linear, _margin, _vertices = (itemgetter(k) for k in ("linear", "margin", "vertices"))
+
+
+def _pick(items: Sequence[Any], index: np.ndarray) -> list[Any]:
+    return list(map(items.__getitem__, index.tolist()))
+
+
+def _floats(items: Any, count: int) -> np.ndarray:
+    return np.fromiter(items, dtype=np.float64, count=count)
+
+
+def _ragged(lists: list[Sequence[float]], lengths: np.ndarray, width: int) -> np.ndarray:
+    """Rows of up to ``width`` numbers -> an (n, width) array, short rows padded with 0."""
+    n = len(lists)
+    flat = _floats(chain.from_iterable(lists), int(lengths.sum()))
+    if flat.size == n * width:
+        return flat.reshape(n, width)
+    out = np.zeros((n, width))
+    starts = np.cumsum(lengths) - lengths
+    rows = np.repeat(np.arange(n), lengths)
+    out[rows, np.arange(flat.size) - np.repeat(starts, lengths)] = flat
+    return out
+
+
+def distance_obstacles_to_core(obstacles: Sequence[wire.Body]) -> g.Obstacles:
+    """A scene's wire bodies -> ``core.geometry.Obstacles``, as columns in one pass.
+
+    Each field is read once over all bodies by C-level iteration (``map`` over the models'
+    ``__dict__``), poses and sizes land in numpy arrays (bodies of one kind share one layout of
+    parameters), and ``core.geometry.pack_bodies`` packs every row in one kernel call. The rows,
+    hence the results, are those of ``distance_body_to_core`` body by body, bit for bit; errors
+    are the same too (``loc`` ``("obstacles", i, ...)``, the message naming ``obstacles[i]``).
+    """
+    n = len(obstacles)
+    bodies = list(map(vars, obstacles))
+    shapes = list(map(vars, map(_shape, bodies)))
+    codes = np.fromiter(map(_CODES.__getitem__, map(_kind, shapes)), dtype=np.int64, count=n)
+    params = np.zeros((n, 4))
+    params[:, 0] = _floats(map(dict.get, shapes, repeat("radius"), repeat(0.0)), n)
+    params[:, 1] = _floats(map(dict.get, shapes, repeat("half_length"), repeat(0.0)), n)
+    boxes = np.flatnonzero(codes == sh.S_BOX)
+    if boxes.size:
+        extents = map(itemgetter("half_extents"), _pick(shapes, boxes))
+        params[boxes, :3] = _floats(chain.from_iterable(extents), 3 * boxes.size).reshape(-1, 3)
+    positions = list(map(_position, bodies))
+    lengths = np.fromiter(map(len, positions), dtype=np.int64, count=n)
+    pos = _ragged(positions, lengths, 3)  # [x, y] means z = 0
+    quats = _floats(chain.from_iterable(map(_quat, bodies)), 4 * n).reshape(n, 4)
+    margins = _floats(map(_margin, shapes), n)
+    linears = list(map(_linear, bodies))
+    has_linear = np.fromiter(map(is_not, linears, repeat(None)), dtype=np.bool_, count=n)
+    linear = None
+    if has_linear.any():
+        linear = np.zeros((n, 3, 3))
+        mapped = np.flatnonzero(has_linear)
+        linear[mapped] = np.array(_pick(linears, mapped), dtype=np.float64)
+    counts, vertices = _scene_vertices(shapes, codes)
+    try:
+        return g.pack_bodies(
+            codes, params, pos, quats, linear=linear, has_linear=has_linear, margins=margins,
+            vertices=vertices, vertex_counts=counts,
+        )  # fmt: skip
+    except InvalidInput as err:  # loc (i, ...), message "[i]...": put the field in front
+        raise type(err)(f"obstacles{err.message}", loc=("obstacles", *err.loc)) from None
+
+
+def _scene_vertices(shapes: list[dict[str, Any]], codes: np.ndarray) -> tuple[np.ndarray, Any]:
+    """Vertex counts (n,) and the hulls' and polygons' vertices, body after body, (N, 3)."""
+    counts = np.zeros(len(shapes), dtype=np.int64)
+    with_vertices = np.flatnonzero((codes == sh.S_HULL) | (codes == sh.S_POLYGON))
+    if not with_vertices.size:
+        return counts, None
+    lists = list(map(_vertices, _pick(shapes, with_vertices)))
+    counts[with_vertices] = np.fromiter(map(len, lists), dtype=np.int64, count=len(lists))
+    offsets = np.cumsum(counts) - counts
+    out = np.zeros((int(counts.sum()), 3))
+    for code, width in ((sh.S_HULL, 3), (sh.S_POLYGON, 2)):  # points [x, y, z] or [x, y]
+        group = np.flatnonzero(codes[with_vertices] == code)
+        if not group.size:
+            continue
+        c = counts[with_vertices[group]]
+        flat = chain.from_iterable(chain.from_iterable(_pick(lists, group)))
+        points = _floats(flat, width * int(c.sum())).reshape(-1, width)
+        at = np.repeat(offsets[with_vertices[group]] - (np.cumsum(c) - c), c)
+        out[at + np.arange(points.shape[0]), :width] = points
+    return counts, out
 
 
 def distance_result_fields(result: Any) -> dict[str, Any]:
@@ -169,17 +272,33 @@ def distance_pair_response(result: Any) -> wire.DistancePairResponse:
     return wire.DistancePairResponse.model_validate(distance_result_fields(result))
 
 
-def distance_scene_response(scene: Any) -> wire.DistanceSceneResponse:
-    """``core.geometry.SceneResult`` -> the scene response (results keep their obstacle index).
+#: ``schemas.distance.SceneItem``'s fields, in its order.
+_SCENE_ITEM = tuple(wire.SceneItem.model_fields)
 
-    Validated in one pydantic-core call over plain dicts: for 10,000 results that is about
-    twice as fast as building each item model from Python.
+
+def distance_scene_response(scene: g.SceneResult) -> dict[str, Any]:
+    """``core.geometry.SceneResult`` -> the scene response's fields, from its columns.
+
+    Each column becomes a list in one ``tolist`` and the items are zipped from them, so no
+    Python code runs per result and no pydantic model is built per item: the service encodes
+    the mapping (orjson) in the shape of ``schemas.distance.DistanceSceneResponse``, which
+    documents it (tests/api/test_fuzz.py checks the two agree). Core's results are finite in
+    every regime, so they encode as JSON.
     """
-    fields = distance_result_fields
-    return wire.DistanceSceneResponse.model_validate(
-        {
-            "results": [{"index": i, **fields(r)} for i, r in scene.results],
-            "nearest": scene.nearest,
-            "min_distance": scene.min_distance,
-        }
+    c = scene.columns()
+    columns = (
+        c.index.tolist(),
+        c.distance.tolist(),
+        c.colliding.tolist(),
+        c.penetration_depth.tolist(),
+        c.witness_a.tolist(),
+        c.witness_b.tolist(),
+        c.normal.tolist(),
+        c.iterations.tolist(),
+        c.status.tolist(),
     )
+    return {
+        "results": list(map(dict, map(zip, repeat(_SCENE_ITEM), zip(*columns, strict=True)))),
+        "nearest": scene.nearest,
+        "min_distance": scene.min_distance,
+    }

@@ -7,7 +7,8 @@ call :func:`warmup` once at start-up.
 
 from core.geometry.body import Body
 from core.geometry.gjk import DEFAULT_MAX_ITERATIONS, DEFAULT_TOLERANCE, DistanceResult, distance
-from core.geometry.scene import Obstacles, SceneResult, scene_distance
+from core.geometry.packing import pack_bodies
+from core.geometry.scene import Obstacles, SceneColumns, SceneResult, scene_distance
 from core.geometry.shapes import (
     Box,
     Capsule,
@@ -34,10 +35,12 @@ __all__ = [
     "DistanceResult",
     "Obstacles",
     "Polygon",
+    "SceneColumns",
     "SceneResult",
     "Shape",
     "Sphere",
     "distance",
+    "pack_bodies",
     "scene_distance",
     "warmup",
 ]

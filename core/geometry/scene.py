@@ -22,10 +22,11 @@ in input order is reported).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core import conventions as cv
 from core.errors import InvalidInput
@@ -34,21 +35,42 @@ from core.geometry.body import Body
 from core.geometry.gjk import (
     DEFAULT_MAX_ITERATIONS,
     DEFAULT_TOLERANCE,
+    STATUSES,
     DistanceResult,
     _check_options,
     _results,
 )
 
 
-@dataclass(frozen=True, eq=False)
+class SceneColumns(NamedTuple):
+    """The results of a scene query as columns (row ``j`` is obstacle ``index[j]``).
+
+    The fields of :class:`~core.geometry.gjk.DistanceResult`, one array each: ``distance``,
+    ``penetration_depth`` [m] and ``iterations`` (k,), ``colliding`` (k,) bool, ``witness_a``,
+    ``witness_b`` [m] and ``normal`` (k, 3), ``status`` (k,) str; views of the kernel's output
+    where the type allows (read them, do not write them).
+    """
+
+    index: NDArray[np.int64]
+    distance: NDArray[np.float64]
+    colliding: NDArray[np.bool_]
+    penetration_depth: NDArray[np.float64]
+    witness_a: NDArray[np.float64]
+    witness_b: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    status: NDArray[np.str_]
+
+
 class SceneResult:
-    """Result of :func:`scene_distance`.
+    """Result of :func:`scene_distance` (read-only).
 
     Attributes
     ----------
     results : list of (int, DistanceResult)
         ``(obstacle index, result)`` in input order: every obstacle when ``max_distance`` is
-        None, else those with ``distance <= max_distance``.
+        None, else those with ``distance <= max_distance``. Built on first access; the same
+        results as columns, without an object per obstacle: :meth:`columns`.
     nearest : int or None
         Index of the nearest obstacle (the deepest among colliding ones); None when there are
         no obstacles.
@@ -59,10 +81,52 @@ class SceneResult:
         bound): the broad phase's effect, for benchmarks and tests.
     """
 
-    results: list[tuple[int, DistanceResult]]
-    nearest: int | None
-    min_distance: float
-    evaluated: int
+    __slots__ = ("_index", "_results", "_table", "evaluated", "min_distance", "nearest")
+
+    def __init__(
+        self,
+        table: NDArray[np.float64],
+        index: NDArray[np.int64],
+        nearest: int | None,
+        min_distance: float,
+        evaluated: int,
+    ) -> None:
+        self._table = table  # kernel output rows of the reported obstacles, in ``index`` order
+        self._index = index
+        self._results: list[tuple[int, DistanceResult]] | None = None
+        self.nearest = nearest
+        self.min_distance = min_distance
+        self.evaluated = evaluated
+
+    @property
+    def results(self) -> list[tuple[int, DistanceResult]]:
+        if self._results is None:
+            self._results = _results(self._table, self._index.tolist())
+        return self._results
+
+    def columns(self) -> SceneColumns:
+        """The reported results as arrays (see :class:`SceneColumns`)."""
+        t = self._table
+        return SceneColumns(
+            index=self._index,
+            distance=t[:, _k.O_DIST],
+            colliding=t[:, _k.O_COLL] != 0.0,
+            penetration_depth=t[:, _k.O_DEPTH],
+            witness_a=t[:, _k.O_WA : _k.O_WA + 3],
+            witness_b=t[:, _k.O_WB : _k.O_WB + 3],
+            normal=t[:, _k.O_N : _k.O_N + 3],
+            iterations=t[:, _k.O_ITER].astype(np.int64),
+            status=_STATUS_NAMES[t[:, _k.O_STATUS].astype(np.int64)],
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"SceneResult(results=<{len(self._index)}>, nearest={self.nearest}, "
+            f"min_distance={self.min_distance}, evaluated={self.evaluated})"
+        )
+
+
+_STATUS_NAMES = np.array(STATUSES)
 
 
 def _pack_obstacles(
@@ -97,32 +161,53 @@ class Obstacles(Sequence[Body]):
 
     ``scene_distance(a, obstacles)`` packs a plain list of bodies on every call (about 0.1 µs
     per obstacle, ~1 ms for 10,000); an ``Obstacles`` is packed here, once, and queried many
-    times (a moving body against a static warehouse).
+    times (a moving body against a static warehouse). ``core.geometry.pack_bodies`` builds
+    one from arrays, without a ``Body`` per obstacle (those are built when indexed).
 
     Parameters
     ----------
     bodies : iterable of Body
     """
 
-    __slots__ = ("_bodies", "_rows", "_verts")
+    __slots__ = ("_bodies", "_body_at", "_rows", "_verts")
 
     def __init__(self, bodies: Sequence[Body]) -> None:
-        self._bodies = tuple(bodies)
+        self._bodies: tuple[Body, ...] | None = tuple(bodies)
         if len(self._bodies) > cv.MAX_OBSTACLES:
             raise InvalidInput(
                 f"obstacles must hold at most {cv.MAX_OBSTACLES} bodies, got {len(self._bodies)}",
                 loc=("obstacles",),
             )
         self._rows, self._verts = _pack_obstacles(self._bodies)
+        self._body_at: Callable[[int], Body] | None = None
+
+    @classmethod
+    def _from_rows(
+        cls, rows: np.ndarray, verts: np.ndarray, body_at: Callable[[int], Body]
+    ) -> Obstacles:
+        """Obstacles already packed (``rows``, ``verts``); ``body_at(i)`` builds body ``i``."""
+        self = cls.__new__(cls)
+        self._bodies = None
+        self._rows = rows
+        self._verts = np.ascontiguousarray(verts)
+        self._body_at = body_at
+        return self
 
     def __len__(self) -> int:
-        return len(self._bodies)
+        return len(self._rows)
 
     def __getitem__(self, i):  # type: ignore[override]
-        return self._bodies[i]
+        if self._bodies is not None:
+            return self._bodies[i]
+        if isinstance(i, slice):
+            return tuple(self[k] for k in range(*i.indices(len(self))))
+        k = range(len(self))[i]  # IndexError and negative indices as for a tuple
+        return self._body_at(k)  # type: ignore[misc]
 
     def __iter__(self):
-        return iter(self._bodies)
+        if self._bodies is not None:
+            return iter(self._bodies)
+        return (self[k] for k in range(len(self)))
 
 
 def scene_distance(
@@ -175,7 +260,7 @@ def scene_distance(
                 loc=("max_distance",),
             )
     if n == 0:
-        return SceneResult(results=[], nearest=None, min_distance=float("inf"), evaluated=0)
+        return SceneResult(np.empty((0, _k.OUT)), np.empty(0, dtype=np.int64), None, np.inf, 0)
     if isinstance(obstacles, Obstacles):
         rows, verts = obstacles._rows, obstacles._verts
     else:
@@ -196,13 +281,15 @@ def scene_distance(
         done,
     )
     if md < 0.0:
-        keep = range(n)
+        index = np.arange(n)
+        table = out
     else:
-        keep = np.flatnonzero((done != 0) & (out[:, _k.O_DIST] <= md)).tolist()
-    results = _results(out, keep)
+        index = np.flatnonzero((done != 0) & (out[:, _k.O_DIST] <= md))
+        table = out[index]
     return SceneResult(
-        results=results,
-        nearest=int(nearest) if nearest >= 0 else None,
-        min_distance=float(min_distance),
-        evaluated=int(evaluated),
+        table,
+        index,
+        int(nearest) if nearest >= 0 else None,
+        float(min_distance),
+        int(evaluated),
     )

@@ -15,6 +15,7 @@ import numpy as np
 from core.geometry import _kernels as _k
 from core.geometry.body import Body
 from core.geometry.gjk import _distance_general, distance
+from core.geometry.packing import pack_bodies, pack_many
 from core.geometry.scene import scene_distance
 from core.geometry.shapes import Box, Capsule, Circle, Cone, ConvexHull, Cylinder, Polygon, Sphere
 
@@ -58,9 +59,22 @@ def warmup() -> float:
             _distance_general(b, c)
     scene_distance(bodies[0], bodies)
     scene_distance(bodies[1], bodies, max_distance=0.1)
+    packed = pack_bodies(
+        [0, 5],
+        [[0.5, 0, 0, 0], [0, 0, 0, 0]],
+        [[0.0, 0, 0], [1, 0, 0]],
+        [q, q],
+        linear=[lin, lin],
+        has_linear=[True, False],
+        margins=[0.0, 0.1],
+        vertices=[[0.0, 0, 0], [1, 0, 0]],
+        vertex_counts=[0, 2],
+    )
+    scene_distance(bodies[0], packed)
     # From now on a call with other argument types raises TypeError (the callers convert and
     # retry) instead of compiling a new specialisation in the middle of a request.
-    for kernel in (_k.pack_rigid, _k.pack_vertices, _k.pack_full, _k.pair, _k.pair_nv, _k.scene):
+    kernels = (_k.pack_rigid, _k.pack_vertices, _k.pack_full, _k.pair, _k.pair_nv, _k.scene)
+    for kernel in (*kernels, pack_many):
         kernel.disable_compile()
     _done = True
     return time.perf_counter() - t0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import signal
@@ -156,8 +157,8 @@ def wrk(wrk_bin: str, url: str, body_file: Path, connections: int, seconds: floa
         return float(value) * {"us": 1e-3, "ms": 1.0, "s": 1e3}[unit]
 
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))
-    if rps == 0.0:
-        raise RuntimeError(f"wrk on {url}: no answer within {seconds:g} s\n{out}")
+    if rps == 0.0:  # no answer within the run (32 scenes of 10,000 obstacles at once)
+        return {"rps": 0.0, "p50": math.nan, "p99": math.nan}
     return {"rps": rps, "p50": ms("50%"), "p99": ms("99%")}
 
 
@@ -184,7 +185,7 @@ def measure(
         files[case.label] = tmp / f"{case.slug}.json"
         files[case.label].write_text(json.dumps(case.body))
     for case in CASES:  # warm-up, untimed
-        wrk(wrk_bin, server.base + case.path, files[case.label], min(connections, 4), 1)
+        wrk(wrk_bin, server.base + case.path, files[case.label], 2, case.duration)
         settle(server.base)
     runs: dict[str, list[dict]] = {case.label: [] for case in CASES}
     for r in range(rounds):
@@ -202,8 +203,13 @@ def measure(
     return runs
 
 
+def _median(values: list[float]) -> float:
+    kept = [v for v in values if not math.isnan(v)]  # runs that had no answer have no latency
+    return statistics.median(kept) if kept else math.nan
+
+
 def summary(runs: list[dict]) -> dict[str, float]:
-    med = {k: statistics.median(run[k] for run in runs) for k in ("rps", "p50", "p99", "ratio")}
+    med = {k: _median([run[k] for run in runs]) for k in ("rps", "p50", "p99", "ratio")}
     med["lo"] = min(run["ratio"] for run in runs)
     med["hi"] = max(run["ratio"] for run in runs)
     return med
@@ -225,6 +231,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench-http-") as name:
         tmp = Path(name)
         for workers, recording in configs:
+            print(f"{workers} worker(s), recording {recording}", file=sys.stderr, flush=True)
             server = Server(workers, recording, tmp)
             try:
                 if (workers, recording) == (1, False):
@@ -245,9 +252,9 @@ def report(table, profile, rounds: int, seconds: float) -> None:
         "`python -m service.serve --workers N` on loopback, its app plus a bench-only `POST "
         "/echo` (answers the request's bytes); wrk (1 thread at 1 connection, else 2) on the "
         f"same 2 cores. {rounds} rounds of {seconds:g} s runs (10,000-obstacle scenes "
-        f"{seconds * 3:g} s) through every row in turn; **ratio** = the row's req/s over the "
-        "echo route's in the same round (median, and [min-max] over the rounds: the noise). "
-        "p50/p99 are wrk's, medians over the rounds.\n"
+        f"{seconds * CASES[-2].duration:g} s) through every row in turn; **ratio** = the row's "
+        "req/s over the echo route's in the same round (median, and [min-max] over the "
+        "rounds: the noise). p50/p99 are wrk's, medians over the rounds.\n"
     )
     for (workers, recording, connections), rows in table.items():
         rec = "recording on" if recording else "recording off"

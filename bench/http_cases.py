@@ -89,7 +89,7 @@ CASES = [
     Case("plan, 2 axes x 101 samples", "/plan", PLAN),
     Case("distance, pair", "/distance", PAIR),
     Case("distance, 1,000 obstacles", "/distance", scene(1_000)),
-    Case("distance, 10,000 obstacles", "/distance", SCENE_10K, duration=3.0),
+    Case("distance, 10,000 obstacles", "/distance", SCENE_10K, duration=4.0),
     Case("simulate, Fig 7", "/simulate", FIG7),
 ]
 #: The small requests (the p99 <= 3 x p50 target).

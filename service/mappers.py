@@ -272,21 +272,36 @@ def distance_pair_response(result: Any) -> wire.DistancePairResponse:
     return wire.DistancePairResponse.model_validate(distance_result_fields(result))
 
 
-#: ``schemas.distance.SceneItem``'s fields, in its order.
-_SCENE_ITEM = tuple(wire.SceneItem.model_fields)
+def _scene_item(index, distance, colliding, depth, witness_a, witness_b, normal, iterations,
+                status):  # fmt: skip
+    """One entry of a scene response's ``results``: ``schemas.distance.SceneItem``'s fields, in
+    its order (tests/api/test_distance_scene_arrays.py checks the two agree). A dict display is
+    the cheapest way to build 10,000 of them (a third of ``dict(zip(keys, row))``)."""
+    return {
+        "index": index,
+        "distance": distance,
+        "colliding": colliding,
+        "penetration_depth": depth,
+        "witness_a": witness_a,
+        "witness_b": witness_b,
+        "normal": normal,
+        "iterations": iterations,
+        "status": status,
+    }
 
 
 def distance_scene_response(scene: g.SceneResult) -> dict[str, Any]:
     """``core.geometry.SceneResult`` -> the scene response's fields, from its columns.
 
-    Each column becomes a list in one ``tolist`` and the items are zipped from them, so no
-    Python code runs per result and no pydantic model is built per item: the service encodes
-    the mapping (orjson) in the shape of ``schemas.distance.DistanceSceneResponse``, which
-    documents it (tests/api/test_fuzz.py checks the two agree). Core's results are finite in
-    every regime, so they encode as JSON.
+    Each column becomes a list in one ``tolist`` and the items are built from them by ``map``,
+    so no pydantic model is built per item: the service encodes the mapping (orjson) in the
+    shape of ``schemas.distance.DistanceSceneResponse``, which documents it
+    (tests/api/test_fuzz.py checks the two agree). Core's results are finite in every regime,
+    so they encode as JSON.
     """
     c = scene.columns()
-    columns = (
+    results = map(
+        _scene_item,
         c.index.tolist(),
         c.distance.tolist(),
         c.colliding.tolist(),
@@ -297,8 +312,4 @@ def distance_scene_response(scene: g.SceneResult) -> dict[str, Any]:
         c.iterations.tolist(),
         c.status.tolist(),
     )
-    return {
-        "results": list(map(dict, map(zip, repeat(_SCENE_ITEM), zip(*columns, strict=True)))),
-        "nearest": scene.nearest,
-        "min_distance": scene.min_distance,
-    }
+    return {"results": list(results), "nearest": scene.nearest, "min_distance": scene.min_distance}

@@ -156,6 +156,7 @@ def pack_bodies(
         i = int(bad_code[0])
         raise InvalidInput(f"[{i}]: shape code must be 0..7, got {int(code[i])}", loc=(i, "shape"))
     p = _floats(params, "params", (n, 4))
+    p_given = p.copy()  # for the error message of a bad body
     pos = _floats(positions, "positions", (n, -1))
     if pos.shape[1] == 2:
         pos = np.concatenate([pos, np.zeros((n, 1))], axis=1)
@@ -202,14 +203,20 @@ def pack_bodies(
     # a polygon lies in its local z = 0 plane
     v[np.repeat(code == sh.S_POLYGON, counts), 2] = 0.0
 
-    # sizes, checked as the shape classes check them; the first bad body raises their error
-    slot = np.arange(4)
-    used = slot < _NPARAMS[code][:, None]
-    floor_zero = (code == sh.S_CAPSULE)[:, None] & (slot == 1)  # a capsule's h may be 0
-    ok = np.where(used, ((p > 0.0) | (floor_zero & (p == 0.0))) & (p <= cv.MAX_LENGTH), True)
+    # sizes, checked as the shape classes check them (column by column: a reduction over
+    # rows of four is slow in numpy); the first bad body raises the class's own error
+    need = _NPARAMS[code]
+    capsule = code == sh.S_CAPSULE
+    bad = np.zeros(n, dtype=np.bool_)
+    for j in range(4):
+        x = p[:, j]
+        positive = (x > 0.0) | (capsule & (x == 0.0)) if j == 1 else x > 0.0  # h may be 0
+        used = need > j
+        bad |= used & ~(positive & (x <= cv.MAX_LENGTH))  # NaN fails both
+        x[~used] = 0.0  # unused slots read as the shape classes leave them
     with_vertices = _HAS_VERTICES[code]
     ok_counts = np.where(with_vertices, (counts >= 1) & (counts <= cv.MAX_VERTICES), counts == 0)
-    bad = ~ok.all(axis=1) | ~ok_counts
+    bad |= ~ok_counts
     filled = np.flatnonzero(counts > 0)
     if filled.size:  # every vertex finite and bounded (NaN fails), one reduction per body
         row_ok = (np.abs(v) <= cv.MAX_LENGTH).all(axis=1)
@@ -221,8 +228,7 @@ def pack_bodies(
                 f"[{i}]: a {_CLASSES[code[i]].__name__} has no vertices, got {int(counts[i])}",
                 loc=(i, "vertex_counts"),
             )
-        _raise_shape_error(i, int(code[i]), p[i], v[offsets[i] : offsets[i] + counts[i]])
-    p = np.where(used, p, 0.0)
+        _raise_shape_error(i, int(code[i]), p_given[i], v[offsets[i] : offsets[i] + counts[i]])
 
     rows = np.zeros((n, _k.ROW))
     rows[:, _k.KIND] = code

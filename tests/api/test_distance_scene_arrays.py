@@ -189,3 +189,10 @@ def test_errors_name_the_same_obstacle_and_field(bad: dict[str, Any]) -> None:
     got = _error(lambda: distance_obstacles_to_core(obstacles))
     assert got.loc == want.loc and got.loc[:2] == ("obstacles", 37)
     assert got.message == want.message
+
+
+def test_scene_items_have_the_wire_fields_in_order() -> None:
+    from schemas.distance import SceneItem
+    from service.mappers import _scene_item
+
+    assert tuple(_scene_item(*range(9))) == tuple(SceneItem.model_fields)

@@ -158,6 +158,8 @@ _CODES = {
     "polygon": sh.S_POLYGON,
     "circle": sh.S_CIRCLE,
 }
+_RADIUS = [sh.S_SPHERE, sh.S_CYLINDER, sh.S_CONE, sh.S_CAPSULE, sh.S_CIRCLE]
+_HALF_LENGTH = [sh.S_CYLINDER, sh.S_CONE, sh.S_CAPSULE]
 _shape, _kind, _position, _quat = (
     itemgetter(k) for k in ("shape", "kind", "position", "quat_xyzw")
 )
@@ -198,12 +200,16 @@ def distance_obstacles_to_core(obstacles: Sequence[wire.Body]) -> g.Obstacles:
     bodies = list(map(vars, obstacles))
     shapes = list(map(vars, map(_shape, bodies)))
     codes = np.fromiter(map(_CODES.__getitem__, map(_kind, shapes)), dtype=np.int64, count=n)
+    kinds = np.bincount(codes, minlength=len(_CODES))
     params = np.zeros((n, 4))
-    params[:, 0] = _floats(map(dict.get, shapes, repeat("radius"), repeat(0.0)), n)
-    params[:, 1] = _floats(map(dict.get, shapes, repeat("half_length"), repeat(0.0)), n)
-    boxes = np.flatnonzero(codes == sh.S_BOX)
-    if boxes.size:
-        extents = map(itemgetter("half_extents"), _pick(shapes, boxes))
+    for j, name, users in ((0, "radius", _RADIUS), (1, "half_length", _HALF_LENGTH)):
+        if kinds[users].any():  # read only the fields some body of the scene has
+            params[:, j] = _floats(map(dict.get, shapes, repeat(name), repeat(0.0)), n)
+    if kinds[sh.S_BOX]:
+        boxes = np.flatnonzero(codes == sh.S_BOX)
+        extents = map(
+            itemgetter("half_extents"), shapes if boxes.size == n else _pick(shapes, boxes)
+        )
         params[boxes, :3] = _floats(chain.from_iterable(extents), 3 * boxes.size).reshape(-1, 3)
     positions = list(map(_position, bodies))
     lengths = np.fromiter(map(len, positions), dtype=np.int64, count=n)

@@ -228,6 +228,7 @@ def main() -> None:
     rounds, seconds = (2, 1.0) if args.quick else (3, 2.0)
     configs = [(1, False)] if args.quick else [(1, False), (2, False), (1, True), (2, True)]
     table: dict[tuple[int, bool, int], dict[str, dict]] = {}
+    loads: dict[tuple[int, bool, int], tuple[float, float]] = {}
     with tempfile.TemporaryDirectory(prefix="bench-http-") as name:
         tmp = Path(name)
         for workers, recording in configs:
@@ -237,16 +238,18 @@ def main() -> None:
                 if (workers, recording) == (1, False):
                     profile = scene_profile(server.base)
                 for connections in (1, 32):
+                    before = os.getloadavg()[0]
                     runs = measure(wrk_bin, server, tmp, connections, rounds, seconds)
                     table[workers, recording, connections] = {
                         k: summary(v) for k, v in runs.items()
                     }
+                    loads[workers, recording, connections] = (before, os.getloadavg()[0])
             finally:
                 server.stop()
-    report(table, profile, rounds, seconds)
+    report(table, loads, profile, rounds, seconds)
 
 
-def report(table, profile, rounds: int, seconds: float) -> None:
+def report(table, loads, profile, rounds: int, seconds: float) -> None:
     print("## HTTP: every endpoint against an echo route of the same server\n")
     print(
         "`python -m service.serve --workers N` on loopback, its app plus a bench-only `POST "
@@ -254,13 +257,15 @@ def report(table, profile, rounds: int, seconds: float) -> None:
         f"same 2 cores. {rounds} rounds of {seconds:g} s runs (10,000-obstacle scenes "
         f"{seconds * CASES[-2].duration:g} s) through every row in turn; **ratio** = the row's "
         "req/s over the echo route's in the same round (median, and [min-max] over the "
-        "rounds: the noise). p50/p99 are wrk's, medians over the rounds.\n"
+        "rounds: the noise). p50/p99 are wrk's, medians over the rounds. The machine is "
+        "shared: each heading gives its load average (1 min) before and after the runs.\n"
     )
     for (workers, recording, connections), rows in table.items():
         rec = "recording on" if recording else "recording off"
+        load = "load {:.1f} → {:.1f}".format(*loads[workers, recording, connections])
         print(
             f"### {workers} worker{'s' * (workers > 1)}, {rec}, {connections} "
-            f"connection{'s' * (connections > 1)}\n"
+            f"connection{'s' * (connections > 1)} ({load})\n"
         )
         print("| endpoint | req/s | ratio to echo | p50 [ms] | p99 [ms] | p99/p50 |")
         print("|---|---|---|---|---|---|")
@@ -275,42 +280,46 @@ def report(table, profile, rounds: int, seconds: float) -> None:
 
 
 def targets(table, profile) -> None:
-    off32 = table[1, False, 32]
     print("### Targets\n")
-    print("| target | measured | |")
+    print("| target | 1 worker, recording off | 2 workers, recording off |")
     print("|---|---|---|")
     for label, want in TARGETS.items():
-        got = off32[label]["ratio"]
-        print(
-            f"| {label}: ≥ {want}× echo req/s, 32 connections, 1 worker, recording off | "
-            f"{got:.2f}× | {'met' if got >= want else 'missed'} |"
-        )
-    worst = max(
-        (s["p99"] / s["p50"], label, key)
-        for key, rows in table.items()
-        if key[2] == 32
-        for label, s in rows.items()
-        if label in SMALL
-    )
+        got = [table[w, False, 32][label]["ratio"] for w in (1, 2) if (w, False, 32) in table]
+        cells = " | ".join(f"{g:.2f}× ({'met' if g >= want else 'missed'})" for g in got)
+        print(f"| {label}: ≥ {want}× echo req/s, 32 connections | {cells} |")
     print(
-        f"| p99 ≤ 3× p50 at 32 connections, every small request, every server | worst "
-        f"{worst[0]:.1f}× ({worst[1]}, {worst[2][0]} worker(s), recording "
-        f"{'on' if worst[2][1] else 'off'}) | {'met' if worst[0] <= 3 else 'missed'} |"
+        "\np99 ≤ 3× p50 at 32 connections, every small request. The echo route, which does "
+        "nothing, is the control: its tail is the server's and the machine's.\n"
     )
+    print("| server, 32 connections | echo p99/p50 | worst small request, p99/p50 | |")
+    print("|---|---|---|---|")
+    for (workers, recording, connections), rows in table.items():
+        if connections == 32:
+            worst = max((s["p99"] / s["p50"], label) for label, s in rows.items() if label in SMALL)
+            echo = rows[CASES[0].label]
+            print(
+                f"| {workers} worker(s), recording {'on' if recording else 'off'} | "
+                f"{echo['p99'] / echo['p50']:.1f} | {worst[0]:.1f} ({worst[1]}) | "
+                f"{'met' if worst[0] <= 3 else 'missed'} |"
+            )
     big = table[1, False, 1]["distance, 10,000 obstacles"]["p50"]
     share = profile["mapping"] / big
+    inproc = sum(ms for stage, ms in profile["stages"].items() if profile["counted"](stage))
+    print("\n| 10,000-obstacle scene, 1 worker, recording off | measured | |")
+    print("|---|---|---|")
     print(
-        f"| 10,000-obstacle scene over HTTP ≤ 250 ms (p50, 1 connection, 1 worker, recording "
-        f"off), every result exact | {big:.0f} ms, {profile['exact']} | "
-        f"{'met' if big <= 250 and profile['all_exact'] else 'missed'} |"
+        f"| over HTTP ≤ 250 ms (wrk p50, 1 connection), every result exact | {big:.0f} ms; "
+        f"{profile['exact']} | {'met' if big <= 250 and profile['all_exact'] else 'missed'} |"
     )
     print(
-        f"| mapping ≤ 20 % of that request | {profile['mapping']:.1f} ms = {100 * share:.0f} % "
-        f"| {'met' if share <= 0.2 else 'missed'} |\n"
+        f"| mapping (request and response) ≤ 20 % of that request | {profile['mapping']:.1f} "
+        f"ms = {100 * share:.0f} % of the HTTP p50; {100 * profile['mapping'] / inproc:.0f} % "
+        f"of the in-process stages' sum ({inproc:.0f} ms) | {'met' if share <= 0.2 else 'missed'} |"
     )
     print(
-        "Where a 10,000-obstacle request goes, in-process (medians of repeated runs, the "
-        "collector configured as the service's lifespan configures it):\n"
+        "\nWhere a 10,000-obstacle request goes, in-process (medians of repeated runs, the "
+        "collector configured as the service's lifespan configures it; rows marked *before* "
+        "or *alternative* are for comparison, not part of the request):\n"
     )
     print("| stage | time [ms] |")
     print("|---|---|")

@@ -8,7 +8,6 @@ bench_distance.py) and /simulate (Fig 7: a ball slides up a wall).
 
 from __future__ import annotations
 
-import gc
 import statistics
 import tempfile
 import time
@@ -152,17 +151,11 @@ def _per_item_response(scene_result: Any) -> Any:
     )
 
 
-def _median_ms(f: Callable[[], Any], repeats: int = 7) -> tuple[float, Any]:
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = f()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3, out
-
-
-def scene_profile(base: str) -> dict[str, Any]:
-    """The 10,000-obstacle scene: exactness over HTTP, and its stages in-process."""
+def stage_times(repeats: int = 9) -> dict[str, float]:
+    """Medians of the stages of a 10,000-obstacle request in this process, inside the app's
+    lifespan (which configures the collector): each repetition runs the request's stages in
+    order and lets go of everything before the next, as a server does; then the rows for
+    comparison, the same way."""
     import json
 
     from fastapi.testclient import TestClient
@@ -175,51 +168,81 @@ def scene_profile(base: str) -> dict[str, Any]:
     from service.settings import Settings
 
     raw = json.dumps(SCENE_10K).encode()
-    req = DistanceRequest.model_validate_json(raw)
     geometry.warmup()
-    want = per_body_reference(req)
+
+    def request(t: dict[str, list[float]]) -> None:
+        def timed(stage: str, f: Callable[[], Any]) -> Any:
+            t0 = time.perf_counter()
+            out = f()
+            t.setdefault(stage, []).append((time.perf_counter() - t0) * 1e3)
+            return out
+
+        data = timed("parse JSON (json.loads, as FastAPI does)", lambda: json.loads(raw))
+        req = timed("validate (DistanceRequest)", lambda: DistanceRequest.model_validate(data))
+        call = timed(MAP_REQUEST, lambda: mappers.distance_call(req))
+        result = timed(
+            "scene query (core)", lambda: geometry.scene_distance(call.a, call.obstacles)
+        )
+        out = timed(MAP_RESPONSE, lambda: mappers.distance_scene_response(result))
+        timed("encode response (orjson)", lambda: encode_result(out))
+        timed("encode request for its row (record_and_respond)",
+              lambda: req.__pydantic_serializer__.to_json(req))  # fmt: skip
+        timed(PER_BODY, lambda: _per_body_call(req))
+        timed(PER_ITEM, lambda: _per_item_response(result))
+        timed(VALIDATE_JSON, lambda: DistanceRequest.model_validate_json(raw))
+
+    times: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = Settings(
+            recordings_dir=Path(tmp), recording_enabled=False, warmup=False, render_workers=0
+        )
+        with TestClient(create_app(settings)):
+            for _ in range(repeats):
+                request(times)
+    t = {stage: statistics.median(v) for stage, v in times.items()}
+    order = [*list(t)[:2], MAP_REQUEST, PER_BODY, *list(t)[3:5], PER_ITEM, *list(t)[5:7]]
+    return {stage: t[stage] for stage in [*order, VALIDATE_JSON]}
+
+
+MAP_REQUEST = "**map request: columns** (distance_call)"
+MAP_RESPONSE = "**map response: columns**"
+PER_BODY = "map request: per body, *before*"
+PER_ITEM = "map response: a model per result, *before*"
+VALIDATE_JSON = "*alternative*: parse and validate at once (model_validate_json)"
+
+
+def scene_profile(base: str) -> dict[str, Any]:
+    """The 10,000-obstacle scene: its answer over HTTP against the per-body path, and its
+    stages in a fresh process (this one holds the reference and the cases: its collector would
+    have far more to traverse than a server's)."""
+    import json
+    import subprocess
+    import sys
+
+    from schemas.distance import DistanceRequest
+
+    raw = json.dumps(SCENE_10K).encode()
+    want = per_body_reference(DistanceRequest.model_validate_json(raw))
     got = httpx.post(
         base + "/distance", content=raw, timeout=60, headers={"content-type": "application/json"}
     ).json()
     same = sum(g == w for g, w in zip(got["results"], want["results"], strict=True))
     top = got["nearest"] == want["nearest"] and got["min_distance"] == want["min_distance"]
-    stages: dict[str, float] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        settings = Settings(
-            recordings_dir=Path(tmp), recording_enabled=False, warmup=False, render_workers=0
-        )
-        with TestClient(create_app(settings)):  # its lifespan configures the collector
-            stages["parse JSON (json.loads, as FastAPI does)"], data = _median_ms(
-                lambda: json.loads(raw)
-            )
-            stages["validate (DistanceRequest)"], _ = _median_ms(
-                lambda: DistanceRequest.model_validate(data)
-            )
-            stages["**map request: columns** (distance_call)"], call = _median_ms(
-                lambda: mappers.distance_call(req)
-            )
-            stages["map request: per body, before"], _ = _median_ms(lambda: _per_body_call(req))
-            stages["scene query (core)"], result = _median_ms(
-                lambda: geometry.scene_distance(call.a, call.obstacles)
-            )
-            stages["**map response: columns**"], out = _median_ms(
-                lambda: mappers.distance_scene_response(result)
-            )
-            stages["map response: a model per result, before"], _ = _median_ms(
-                lambda: _per_item_response(result)
-            )
-            stages["encode response (orjson)"], _ = _median_ms(lambda: encode_result(out))
-            stages["encode request for its row (record_and_respond)"], _ = _median_ms(
-                lambda: req.__pydantic_serializer__.to_json(req)
-            )
-            gc.collect()
-    mapping = (
-        stages["**map request: columns** (distance_call)"] + stages["**map response: columns**"]
-    )
+    out = subprocess.run(
+        [sys.executable, __file__], capture_output=True, text=True, check=True
+    ).stdout
+    stages = json.loads(out.strip().splitlines()[-1])
     return {
         "stages": stages,
-        "mapping": mapping,
+        "counted": lambda stage: "*before*" not in stage and "*alternative*" not in stage,
+        "mapping": stages[MAP_REQUEST] + stages[MAP_RESPONSE],
         "exact": f"{same:,} of {len(want['results']):,} results identical"
         + (", nearest and min_distance too" if top else ", nearest or min_distance differ"),
         "all_exact": same == len(want["results"]) and top,
     }
+
+
+if __name__ == "__main__":  # the stage profile, in a process of its own
+    import json
+
+    print(json.dumps(stage_times()))

@@ -81,6 +81,14 @@ def distance_shape_to_core(shape: wire.Shape) -> Any:
     raise AssertionError(f"unmapped shape kind {kind!r}")  # the schema's union is closed
 
 
+#: Core shapes of primitive kinds by :func:`_shape_key`, across requests: core shapes are
+#: immutable, and the clients of a warehouse ask about the same few sizes again and again, so
+#: each is validated and packed once (a third of mapping a pair). Emptied when it is full.
+_SHAPES: dict[tuple[Any, ...], Any] = {}
+_SHAPES_MAX = 4096
+_f64 = np.float64
+
+
 def distance_body_to_core(
     body: wire.Body, loc: tuple[str | int, ...], shapes: dict[tuple[Any, ...], Any] | None = None
 ) -> Any:
@@ -92,9 +100,8 @@ def distance_body_to_core(
     loc : tuple
         Path of this body in the request, e.g. ``("obstacles", 3)``.
     shapes : dict, optional
-        A cache of core shapes by :func:`_shape_key`, shared over one request: core shapes are
-        immutable, and a scene of 10,000 obstacles (a rack of identical beams and uprights)
-        often repeats a few sizes, so each is validated and packed once.
+        A cache of core shapes by :func:`_shape_key` to use instead of the service's own
+        (``_SHAPES``, shared by every request).
 
     Raises
     ------
@@ -102,20 +109,23 @@ def distance_body_to_core(
         A zero quaternion, a singular ``linear``, a shape core cannot use; ``loc`` is the full
         path, e.g. ``("obstacles", 3, "linear")``.
     """
-    key = _shape_key(body.shape) if shapes is not None else None
-    shape = shapes.get(key) if key is not None and shapes is not None else None
+    cache = _SHAPES if shapes is None else shapes
+    key = _shape_key(body.shape)
+    shape = cache.get(key) if key is not None else None
     if shape is None:
         try:
             shape = distance_shape_to_core(body.shape)
         except InvalidInput as err:
             raise _prefixed(err, (*loc, "shape")) from None
-        if key is not None and shapes is not None:
-            shapes[key] = shape
+        if key is not None:
+            if len(cache) >= _SHAPES_MAX:
+                cache.clear()
+            cache[key] = shape
     try:
         return g.Body(
             shape,
-            body.position,  # [x, y] means z = 0 (core's rule too)
-            body.quat_xyzw,
+            np.array(body.position, dtype=_f64),  # [x, y] means z = 0 (core's rule too)
+            np.array(body.quat_xyzw, dtype=_f64),  # float64 arrays: core's direct path
             body.linear,
             margin=body.shape.margin,
         )
@@ -259,7 +269,7 @@ def distance_result_fields(result: Any) -> dict[str, Any]:
     """``core.geometry.DistanceResult`` -> the wire's result fields (plain floats and lists).
 
     Core's results are finite in every regime (best estimates when not converged), so they
-    encode as JSON; the response model validates them once more.
+    encode as JSON.
     """
     return {
         "distance": result.distance,
@@ -273,9 +283,10 @@ def distance_result_fields(result: Any) -> dict[str, Any]:
     }
 
 
-def distance_pair_response(result: Any) -> wire.DistancePairResponse:
-    """A pair's ``DistanceResult`` -> the pair response (result fields at the top level)."""
-    return wire.DistancePairResponse.model_validate(distance_result_fields(result))
+def distance_pair_response(result: Any) -> dict[str, Any]:
+    """A pair's ``DistanceResult`` -> the pair response's fields (at the top level), a mapping
+    in the shape of ``schemas.distance.DistancePairResponse`` that the service encodes as is."""
+    return distance_result_fields(result)
 
 
 def _scene_item(index, distance, colliding, depth, witness_a, witness_b, normal, iterations,

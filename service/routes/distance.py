@@ -1,18 +1,16 @@
 """``POST /distance``: GJK distance / EPA penetration for a pair, or one body against a scene.
 
 Thin adapter: parse (``schemas.distance``) -> map (``service.mappers``) -> ``core.geometry`` ->
-map back (a scene as columns both ways; its response a mapping in the shape of
-``DistanceSceneResponse``). Bad geometry is raised by core as ``InvalidInput`` (422 via the
-error table); non-convergence is a ``status`` in the result, never an error. ``compute`` and
-``inline`` are this endpoint's entries in the registry (``service.endpoints``), which serves the
-route.
+map back (a scene as columns both ways; the response a mapping in the shape of
+``DistancePairResponse`` or ``DistanceSceneResponse``). Bad geometry is raised by core as
+``InvalidInput`` (422 via the error table); non-convergence is a ``status`` in the result, never
+an error. ``compute`` and ``inline`` are this endpoint's entries in the registry
+(``service.endpoints``), which serves the route.
 """
 
 from __future__ import annotations
 
 from typing import Any
-
-from pydantic import BaseModel
 
 from core import geometry
 from schemas.distance import DistanceRequest
@@ -28,7 +26,7 @@ def inline(body: DistanceRequest) -> bool:
     return body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES
 
 
-def compute(body: DistanceRequest, warehouse: object = None) -> BaseModel | dict[str, Any]:
+def compute(body: DistanceRequest, warehouse: object = None) -> dict[str, Any]:
     """With ``b``: one pair, the result at the top level. With ``obstacles``: ``a`` against each
     (results in input order, or only those within ``max_distance``), plus ``nearest`` and
     ``min_distance`` over all obstacles (among colliding ones the deepest is nearest)."""
@@ -38,5 +36,4 @@ def compute(body: DistanceRequest, warehouse: object = None) -> BaseModel | dict
     scene = geometry.scene_distance(
         call.a, call.obstacles, max_distance=call.max_distance, **call.options
     )
-    # a scene's response is a mapping in DistanceSceneResponse's shape, encoded as is
     return distance_scene_response(scene)

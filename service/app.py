@@ -72,8 +72,8 @@ class Warmup:
             self.error = f"{type(exc).__name__}: {exc}"
             return
         self.done.set()
-        # then the state-to-state planners' kernels (until they are in, such plans go to the
-        # thread pool: core.motion.state_to_state.kernels_ready)
+        # then the state-to-state planners' and the sweep's kernels (until they are in, such
+        # plans go to the thread pool: core.motion.state_to_state.kernels_ready)
         try:
             from core.motion import plan_state_to_state
 
@@ -83,8 +83,14 @@ class Warmup:
                     max_velocity=1.0, max_acceleration=1.0, max_jerk=jerk,
                     current_velocity=[0.1, 0.0], synchronization="time", samples=3,
                 )  # fmt: skip
+            from core.geometry.sweep import warm_sweep
+
+            warm_sweep()
         except Exception:  # the plans compile their kernels themselves, later
-            log.exception("warming the state-to-state planners failed")
+            log.exception("warming the state-to-state planners and the sweep failed")
+        # what the warm-up built lives as long as the process: out of every later collection
+        # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
+        gc.freeze()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -28,10 +28,13 @@ def child_env(**extra: str) -> dict[str, str]:
 
 
 def spawn(module: str, *args: str, env: dict[str, str] | None = None, **popen: Any):
-    """Start ``python -m module args...`` with its stdin a pipe (the child's lifeline)."""
+    """Start ``python -m module args...`` with its stdin a pipe (the child's lifeline), in a
+    process group of its own: a signal to the service's group (Ctrl-C, systemd's stop,
+    ``docker stop`` of a shell) does not reach it; the service stops it by closing stdin."""
     return subprocess.Popen(
         [sys.executable, "-m", module, *args],
         stdin=subprocess.PIPE,
         env=env if env is not None else child_env(),
+        process_group=0,
         **popen,
     )

@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from collections import Counter
 from pathlib import Path
 
@@ -222,13 +223,17 @@ def test_two_services_on_one_recordings_dir_one_restarted_under_load(tmp_path):
     a = Service(tmp_path / "a.log", ASRS_RECORDINGS_DIR=str(rec))
     b = Service(tmp_path / "b.log", ASRS_RECORDINGS_DIR=str(rec))
     restarted = []
+    starting = threading.Thread(
+        target=lambda: restarted.append(Service(tmp_path / "b2.log", ASRS_RECORDINGS_DIR=str(rec)))
+    )
 
     def restart_b() -> None:
         b.kill()  # SIGKILL: its render workers die with it, mid-batch
-        restarted.append(Service(tmp_path / "b2.log", ASRS_RECORDINGS_DIR=str(rec)))
+        starting.start()  # and a new one starts while the load goes on (on a, meanwhile)
 
     try:
         acked, states = asyncio.run(burst([a.base, b.base], 1500, at={500: restart_b}))
+        starting.join(120)
         assert restarted and set(states) <= {"kept", "no answer"}
         assert states["kept"] == len(acked) == 1500
         more, _ = asyncio.run(burst([restarted[0].base], 200))

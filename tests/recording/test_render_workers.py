@@ -136,8 +136,16 @@ def test_the_services_workers_are_replaced_when_killed_and_ignore_a_group_signal
     settings = Settings(recordings_dir=tmp_path / "rec", warmup=False, render_workers=2)
     with TestClient(create_app(settings)) as client:
         pool = client.app.state.recorder.pool
-        wait_for(lambda: pool.alive() == 2, 180, "two render workers")
-        (victim, other) = pool.pids()
+        store = client.app.state.recorder.store
+
+        def working() -> list[int]:
+            """The pool's workers that have said they are alive (past their start-up, signal
+            dispositions in place)."""
+            seen = {int(owner.split(":")[1]) for owner in store.workers(within_seconds=60)}
+            return [pid for pid in pool.pids() if pid in seen]
+
+        wait_for(lambda: len(working()) == 2, 180, "two render workers at work")
+        (victim, other) = working()
         os.kill(victim, signal.SIGKILL)
         wait_for(lambda: pool.alive() == 2 and victim not in pool.pids(), 180, "a replacement")
         assert pool.restarts == 1

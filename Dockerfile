@@ -5,8 +5,9 @@
 # ASRS_DATABASE_URL=postgresql://... for several replicas).
 #
 # - The base is pinned to a patch release (pin its digest too where your registry allows).
-# - The GJK kernels are compiled once at build time into NUMBA_CACHE_DIR, in the image (not
-#   /tmp, which a read-only or tmpfs /tmp would hide), so a container is ready in seconds.
+# - Every numba kernel is compiled once at build time (python -m service.precompile, ~85 s)
+#   into NUMBA_CACHE_DIR, in the image (not /tmp, which a read-only or tmpfs /tmp would hide),
+#   so a container loads them in about a second and is ready in a few.
 # - The rerun viewer binary (rerun_cli, ~280 MB of the wheel) is removed once it has written
 #   the service user's `rerun analytics disable`: the service draws with the SDK's library
 #   and never starts a viewer (open recordings with your own `rerun`).
@@ -35,7 +36,7 @@ RUN useradd --create-home --uid 10001 asrs \
     && python -m pip install '.[server]' \
     && HOME=/home/asrs rerun analytics disable \
     && rm "$(python -c 'import pathlib, rerun_cli; print(pathlib.Path(rerun_cli.__file__).parent / "rerun")')" \
-    && python -c "from core.geometry.warmup import warmup; warmup()" \
+    && python -m service.precompile \
     && mkdir -p /data/recordings \
     && chown -R asrs:asrs /data /app/.numba-cache /home/asrs
 

@@ -22,15 +22,24 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[server,test]'
 	touch $(VENV)/.installed-runtime $@
 
-serve: $(VENV)/.installed-runtime
+# numba's kernels compiled once into its cache (next to the sources), so that a server or a
+# test loads them in a second instead of compiling them for a minute and a half; again when a
+# source changes (numba recompiles an edited file's kernels; the others load from the cache).
+KERNEL_SOURCES := $(shell find core service -name '*.py' 2>/dev/null)
+
+$(VENV)/.compiled: $(VENV)/.installed-runtime $(KERNEL_SOURCES)
+	$(BIN)/python -m service.precompile
+	touch $@
+
+serve: $(VENV)/.installed-runtime $(VENV)/.compiled
 	exec $(BIN)/python -m service.serve
 
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -q
 
-bench: $(VENV)/.installed-test
+bench: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/python bench/run.py
 
 lint: $(VENV)/.installed-test

@@ -3,8 +3,9 @@
 The jobs are real: each request is answered by the service in-process (recording disabled),
 its bodies are validated by the endpoint registry as a stored row would be, and rendered by
 ``service.recording.render.Renderer``. The reference is the renderer before it became a package
-(commit ``da7fc2a``, ``service/recording/render/__init__.py``: a stream per recording, the
-blueprint sent into each one, archetypes converted by rerun-sdk), loaded from git into a
+(``service/recording/render/__init__.py`` as it was before the renderer became a package: a
+stream per recording, the blueprint sent into each one, archetypes converted by rerun-sdk),
+loaded from git by its blob id (content-addressed: it outlives rewritten commits) into a
 temporary module and given the same bodies as dicts, in the same run.
 
 1. **CPU per render**: ``time.process_time`` (every thread of the process: Rerun encodes in
@@ -31,7 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-REFERENCE_COMMIT = "da7fc2a"
+#: git blob of the renderer before it became a package (``service/recording/render/__init__.py``)
+REFERENCE_BLOB = "ef5baffe7a2a8f99a9d4024e2d524577296d1a07"
 TARGET_MS = 3.0
 TARGET_RATE = 400.0
 ROUNDS = 7
@@ -109,9 +111,9 @@ def answer(endpoint: str, body: dict) -> dict:
 
 
 def load_reference(folder: Path):
-    """The renderer of :data:`REFERENCE_COMMIT`, as a module of its own."""
+    """The renderer of :data:`REFERENCE_BLOB`, as a module of its own."""
     source = subprocess.run(
-        ["git", "show", f"{REFERENCE_COMMIT}:service/recording/render/__init__.py"],
+        ["git", "cat-file", "blob", REFERENCE_BLOB],
         cwd=ROOT, check=True, capture_output=True, text=True,
     ).stdout  # fmt: skip
     path = folder / "reference_render.py"
@@ -249,8 +251,9 @@ def main() -> None:
     print("## Rendering recordings: CPU per render and renders per second\n")
     print(
         "Jobs answered by the service in-process, rendered by `service.recording.render` "
-        f"(new) and by the renderer of commit `{REFERENCE_COMMIT}` (old: a stream per "
-        "recording, the blueprint encoded into each, archetypes converted by rerun-sdk), with "
+        "(new) and by the renderer before it became a package "
+        f"(git blob `{REFERENCE_BLOB[:10]}`; old: a stream per recording, the blueprint "
+        "encoded into each, archetypes converted by rerun-sdk), with "
         "the same bodies, in this run. CPU = `process_time` of the whole process (Rerun's "
         f"threads included) per render, median of {ROUNDS} alternating rounds.\n"
     )

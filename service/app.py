@@ -47,8 +47,10 @@ class Readiness(BaseModel):
 
 
 class Warmup:
-    """Compiles the GJK kernels in a background thread (``/ready`` is false until done), then
-    the state-to-state planners'."""
+    """Compiles (or loads from numba's cache) the service's kernels in a background thread:
+    the GJK kernels first (``/ready`` is false until they are in), then the planners', the
+    sweep's and the renderer's (``service.precompile``, which the install also runs, so that a
+    server started from an installed venv loads them in about a second)."""
 
     def __init__(self, enabled: bool) -> None:
         self.done = threading.Event()
@@ -63,31 +65,22 @@ class Warmup:
         threading.Thread(target=self._run, name="gjk-warmup", daemon=True).start()
 
     def _run(self) -> None:
-        try:
-            from core.geometry.warmup import warmup
+        from service import precompile
 
-            self.seconds = warmup()
+        first, *rest = precompile.STAGES
+        try:
+            self.seconds = precompile.compile_all([first])[first[0]]
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why
             log.exception("GJK warm-up failed")
             self.error = f"{type(exc).__name__}: {exc}"
             return
         self.done.set()
-        # then the state-to-state planners' and the sweep's kernels (until they are in, such
-        # plans go to the thread pool: core.motion.state_to_state.kernels_ready)
+        # then the rest (until the planners' kernels are in, state-to-state plans go to the
+        # thread pool: core.motion.state_to_state.kernels_ready)
         try:
-            from core.motion import plan_state_to_state
-
-            for jerk in (None, 2.0):  # second order, third order
-                plan_state_to_state(
-                    current_position=[0.0, 0.0], target_position=[1.0, 2.0],
-                    max_velocity=1.0, max_acceleration=1.0, max_jerk=jerk,
-                    current_velocity=[0.1, 0.0], synchronization="time", samples=3,
-                )  # fmt: skip
-            from core.geometry.sweep import warm_sweep
-
-            warm_sweep()
-        except Exception:  # the plans compile their kernels themselves, later
-            log.exception("warming the state-to-state planners and the sweep failed")
+            precompile.compile_all(rest)
+        except Exception:  # the requests compile what they need themselves, later
+            log.exception("warming the planners, the sweep or the renderer failed")
         # what the warm-up built lives as long as the process: out of every later collection
         # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
         gc.freeze()

@@ -110,7 +110,10 @@ class Settings(BaseSettings):
     rerun_url: str | None = Field(
         None, description="Also stream recordings to this running Rerun viewer (gRPC URL)."
     )
-    warmup: bool = Field(True, description="Compile the GJK kernels at start (/ready waits).")
+    warmup: bool = Field(
+        True,
+        description="Compile or load every kernel at start (/ready waits for the GJK ones).",
+    )
     log_level: str = Field("info")
     access_log: bool = Field(
         True, description="One log line per request, with its request and correlation ids."

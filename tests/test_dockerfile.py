@@ -138,6 +138,10 @@ def test_the_dockerfile_steps_build_a_service_that_is_healthy_and_stops_cleanly(
             health = json.loads(arg.split("CMD", 1)[1])
         elif word == "CMD":
             cmd = json.loads(arg)
+    # every kernel module compiled at build time into the image's cache, not at the first start
+    cache = Path(env["NUMBA_CACHE_DIR"])
+    for module in ("_kernels", "_sweep_kernels", "third_order_steps", "second_order", "rrd"):
+        assert any(cache.rglob(f"{module}.*.nbi")), f"{module}'s kernels are not in {cache}"
     site = next((venv / "lib").glob("python3*/site-packages"))
     assert not (site / "rerun_cli" / "rerun").exists()
     size = sum(f.stat().st_size for f in venv.rglob("*") if f.is_file())

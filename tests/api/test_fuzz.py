@@ -21,6 +21,7 @@ from schemathesis.checks import (
     status_code_conformance,
 )
 
+from service import precompile
 from service.app import create_app
 from service.settings import Settings
 
@@ -30,6 +31,13 @@ _app = create_app(
     )
 )
 schema = schemathesis.openapi.from_asgi("/openapi.json", _app)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _kernels_compiled():
+    """Every kernel compiled (or loaded from numba's cache) before the first case: the app runs
+    without its background warm-up, and a case must not spend its read timeout compiling."""
+    precompile.compile_all()
 
 
 @pytest.mark.slow

@@ -332,3 +332,78 @@ def test_plan_layouts_follow_the_response(service, body, layout):
 def test_request_document_is_the_body(service, renderer, tmp_path):
     _, rec = record(service, renderer, tmp_path, "plan", PLAN_3)
     assert document_json(rec, "/request") == {**document_json(rec, "/request"), **PLAN_3}
+
+
+def _gantry(extra: dict) -> dict:
+    """The README's gantry: a capsule tool 12 cm above the table, over a post and a clamp."""
+    tool = {
+        "shape": {"kind": "capsule", "radius": 0.01, "half_length": 0.03},
+        "position": [0, 0, 0],
+    }
+    post = {"shape": {"kind": "cylinder", "radius": 0.03, "half_length": 0.1},
+            "position": [0.5, 0.25, 0.1]}  # fmt: skip
+    clamp = {"shape": {"kind": "box", "half_extents": [0.05, 0.1, 0.05]},
+             "position": [1.0, 0.15, 0.05]}  # fmt: skip
+    sweep = {"body": tool, "axes_to_xyz": [0, 1, None], "offset": [0, 0, 0.12],
+             "obstacles": [post, clamp]}  # fmt: skip
+    move = {"current_position": [0.0, 0.0], "target_position": [1.0, 0.5], "max_velocity": 1.0,
+            "max_acceleration": 4.0, "max_jerk": 40.0, "samples": 3}  # fmt: skip
+    return {**move, "sweep": sweep, **extra}
+
+
+def test_a_sweep_shows_the_body_its_first_contact_and_its_clearance(service, renderer, tmp_path):
+    body = _gantry({})
+    out, rec = record(service, renderer, tmp_path, "plan", body)
+    s = out["sweep"]
+    assert s["first_contact_obstacle"] == 0 and s["first_contact_time"] > 0  # the post
+    assert (
+        layouts.key("plan", job_for(service, "plan", body)[1].response) == "plan+jerk+space+sweep"
+    )
+    # the post drawn once, in the touched colour; the clamp with the others
+    assert close32(rec.value("/sweep/touched/cylinders", "Cylinders3D:centers"), [[0.5, 0.25, 0.1]])
+    assert close32(rec.value("/sweep/obstacles/boxes", "Boxes3D:centers"), [[1.0, 0.15, 0.05]])
+    # the body carried along the plan: x, y the axes, z the offset, at the planned positions
+    t, moved = rec.series("/sweep/body", "Transform3D:translation")
+    assert 10 < t.size <= ANIMATION_FRAMES and t[0] == 0.0
+    planned = np.asarray(planned_at(service, body, t)["position"])
+    assert close32([v[0] for v in moved], np.c_[planned[0], planned[1], np.full(t.size, 0.12)])
+    # the body where it first comes within the margin, labelled with the time and the post
+    start = np.asarray(rec.value("/sweep/contact/body/capsules", "Capsules3D:translations"))[0]
+    at = np.asarray(planned_at(service, body, np.array([s["first_contact_time"]]))["position"])
+    assert close32(start, [at[0][0], at[1][0], 0.12 - 0.03])  # the capsule's lower end
+    assert close32(start[:2], s["first_contact_position"][:2])
+    label = rec.value("/sweep/contact/body/labels", "Points3D:labels")[0]
+    assert "first contact" in label and "#0" in label and f"{s['first_contact_time']:.4g}" in label
+    assert close32(
+        rec.value("/sweep/contact/point", "Points3D:positions"), [s["first_contact_point"]]
+    )
+    # the clearance over time: the response's exact distances, the margin, the contact line
+    tc, clearance = rec.scalars("/plan/clearance/curve")
+    assert np.allclose(tc, s["samples"]["time"], rtol=0, atol=2e-9)
+    assert close32(clearance[:, 0], s["samples"]["clearance"]) and not clearance[:, 1].any()
+    for quantity in ("position", "velocity", "acceleration", "jerk", "clearance"):
+        entity = (
+            "/plan/clearance/contact"
+            if quantity == "clearance"
+            else f"/plan/{quantity}/sweep_contact"
+        )
+        tl, line = rec.scalars(entity)
+        assert np.allclose(tl[:2], s["first_contact_time"], atol=2e-9) and np.isnan(line[2, 0])
+    summary = rec.text("/summary")
+    assert (
+        "sweep: first contact" in summary
+        and f"**#0 at {s['first_contact_time']:.6g} s**" in summary
+    )
+
+
+def test_a_clear_sweep_shows_where_the_body_comes_nearest(service, renderer, tmp_path):
+    body = _gantry({"waypoints": [[0.5, 0.0]]})
+    out, rec = record(service, renderer, tmp_path, "plan", body)
+    s = out["sweep"]
+    assert s["first_contact_time"] is None and s["min_clearance_obstacle"] == 1  # the clamp
+    assert close32(rec.value("/sweep/touched/boxes", "Boxes3D:centers"), [[1.0, 0.15, 0.05]])
+    label = rec.value("/sweep/contact/body/labels", "Points3D:labels")[0]
+    assert label.startswith("clear") and f"{s['min_clearance']:.3g}" in label
+    assert "/plan/position/sweep_contact" not in rec.entities
+    assert "/plan/clearance/contact" not in rec.entities
+    assert "none: the body keeps the margin" in rec.text("/summary")

@@ -4,7 +4,9 @@ Entities: ``/rack/face/...`` (a 2D view of the face, :mod:`.rack_face`: outline,
 levels or a metric grid, I/O, P1, P2 and the FEM dual cycle, the jobs' paths, the crane and its
 mast moving on ``t``); ``/crane/position`` (x and z over ``t``), ``/crane/events`` (each leg
 and handling as it starts), ``/jobs/chart`` (the jobs' cycle times as labelled bars in the
-colours of their paths, :mod:`.bars`).
+colours of their paths, :mod:`.bars`); with a storage policy, percentiles or an arrival rate,
+the classes' zones on the face, the cycle-time distribution and the response curve
+(:mod:`.cycle_analytics`).
 
 The crane runs the jobs back to back (or, without jobs, the FEM single cycles through P1 and
 P2 and then the dual cycle), both axes at once on their time-optimal profiles with the limits
@@ -24,7 +26,7 @@ from core.asrs.cycle_time import AxisTravel
 from core.motion import trapezoid
 from schemas.cycle_time import CycleTimeResponse
 from service.recording.render import components as c
-from service.recording.render import palette, rack_face
+from service.recording.render import cycle_analytics, palette, rack_face
 from service.recording.render.bars import draw_bars
 from service.recording.render.documents import g, log_summary
 from service.recording.render.writer import Recording
@@ -62,6 +64,8 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
             ("FEM dual cycle", [io, p1, p2, io]),
         ]
     _draw_crane(rec, out, cycles)
+    if cycle_analytics.shows(out):
+        cycle_analytics.draw(rec, job.request, out)
     _summary(rec, out)
 
 

@@ -62,7 +62,8 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
     """Which layout fits the recording of ``response`` (a validated response model) to
     ``request`` (a planar /simulate is drawn in 2D: its plane is the request's)."""
     if endpoint == "cycle-time":
-        return "cycle-time+jobs" if response.jobs else "cycle-time"
+        analytics = response.storage != "random" or response.percentiles or response.queue
+        return "cycle-time" + "+jobs" * bool(response.jobs) + "+analytics" * bool(analytics)
     if endpoint == "plan":
         where = ""
         if response.axes == CRANE_AXES:
@@ -71,7 +72,8 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
             where = "space"
         kind = "jerk" if response.samples.jerk is not None else ""
         kind = kind or ("phases" if response.phases is not None else "")
-        return _plan_key(kind, bool(response.alternatives), where)
+        sweep = response.sweep is not None
+        return _plan_key(kind, bool(response.alternatives), where, sweep)
     if endpoint == "simulate" and getattr(request, "plane", None):
         return f"simulate+{request.plane}"
     if endpoint in ("distance", "simulate"):
@@ -79,11 +81,16 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
     return DOCUMENTS
 
 
-def _plan_key(kind: str, family: bool, where: str) -> str:
-    """``plan[+phases|+jerk][+family][+space|+crane]``: the plots of a /plan (a state-to-state
-    plan's phase lanes, and a jerk plot with them) and the views beside them."""
+def _plan_key(kind: str, family: bool, where: str, sweep: bool = False) -> str:
+    """``plan[+phases|+jerk][+family][+space|+crane][+sweep]``: the plots of a /plan (a
+    state-to-state plan's phase lanes, and a jerk plot with them), the views beside them, and
+    a sweep's scene and clearance plot."""
     return (
-        "plan" + (f"+{kind}" if kind else "") + "+family" * family + (f"+{where}" if where else "")
+        "plan"
+        + (f"+{kind}" if kind else "")
+        + "+family" * family
+        + (f"+{where}" if where else "")
+        + "+sweep" * sweep
     )
 
 
@@ -109,14 +116,28 @@ def _documents(*first: rrb.View) -> rrb.Tabs:
     )
 
 
-def _cycle_time(jobs: bool) -> rrb.Blueprint:
+def _cycle_time(jobs: bool, analytics: bool = False) -> rrb.Blueprint:
     """Left: the rack face (2D, fitted to its panel) over the crane's x and z; right: the
-    documents, the crane's events and the job bars."""
+    documents, the crane's events, the job bars and the planner's charts (the cycle-time
+    distribution, the response curve) in tabs."""
     right: list[Any] = [_documents(), rrb.TextLogView(origin="/crane/events", name="Crane events")]
     shares = [5.0, 2.5]
     if jobs:
         right.append(rrb.Spatial2DView(origin="/jobs", name="Job cycle times [s]"))
         shares.append(3.5)
+    if analytics:
+        right.append(
+            rrb.Tabs(
+                rrb.Spatial2DView(
+                    origin="/analytics/distribution",
+                    name="Single-command cycle time: share of requests per bin, percentiles",
+                ),
+                rrb.Spatial2DView(
+                    origin="/analytics/queue", name="Mean response [s] against arrival rate [1/h]"
+                ),
+            )
+        )
+        shares.append(4.0)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -138,10 +159,11 @@ def _cycle_time(jobs: bool) -> rrb.Blueprint:
     )
 
 
-def _plan(kind: str, family: bool, where: str) -> rrb.Blueprint:
-    """Left: one plot per quantity and the phase lanes; right: the documents, then the crane,
-    the family and the axis space. The Summary gets the largest share on the right: it holds
-    the per-axis table without scrolling."""
+def _plan(kind: str, family: bool, where: str, sweep: bool = False) -> rrb.Blueprint:
+    """Left: one plot per quantity, the clearance of a sweep and the phase lanes; right: the
+    documents, then the crane, the family and the axis space, a sweep's scene first in a tab
+    beside them. The Summary gets the largest share on the right: it holds the per-axis table
+    without scrolling."""
     right: list[Any] = [_documents()]
     shares = [6.0]
     if where == "crane":
@@ -180,6 +202,19 @@ def _plan(kind: str, family: bool, where: str) -> rrb.Blueprint:
     elif where == "space":
         right.append(space)
         shares.append(3.0)
+    if sweep:  # the scene first, with the crane or the axis space as a tab beside it
+        scene = rrb.Spatial3DView(
+            origin="/sweep",
+            name="Sweep (play t): body blue, obstacles grey, the one it meets orange, "
+            "first contact red",
+            line_grid=rrb.LineGrid3D(visible=False),
+        )
+        if len(right) > 1:
+            right[-1] = rrb.Tabs(scene, right[-1])
+            shares[-1] = max(shares[-1], 5.0)
+        else:
+            right.append(scene)
+            shares.append(5.0)
     plots: list[Any] = [
         rrb.TimeSeriesView(
             origin=f"/plan/{q}",
@@ -190,6 +225,15 @@ def _plan(kind: str, family: bool, where: str) -> rrb.Blueprint:
         for q, u in plan_quantities(kind == "jerk").items()
     ]
     plot_shares = [3.0] * len(plots)
+    if sweep:
+        plots.append(
+            rrb.TimeSeriesView(
+                origin="/plan/clearance",
+                name="Clearance to the nearest obstacle [m]",
+                axis_x=_WHOLE_TIME,
+            )
+        )
+        plot_shares.append(3.0)
     if kind:
         plots.append(
             rrb.StateTimelineView(origin="/phases", name="Phases per axis", time_view=_WHOLE_TIME)
@@ -254,13 +298,19 @@ def _documents_only() -> rrb.Blueprint:
 
 
 _BLUEPRINTS: dict[str, Callable[[], rrb.Blueprint]] = {
-    "cycle-time": lambda: _cycle_time(jobs=False),
-    "cycle-time+jobs": lambda: _cycle_time(jobs=True),
     **{
-        _plan_key(kind, family, where): functools.partial(_plan, kind, family, where)
+        "cycle-time" + "+jobs" * jobs + "+analytics" * analytics: functools.partial(
+            _cycle_time, jobs, analytics
+        )
+        for jobs in (False, True)
+        for analytics in (False, True)
+    },
+    **{
+        _plan_key(kind, family, where, sweep): functools.partial(_plan, kind, family, where, sweep)
         for kind in ("", "phases", "jerk")
         for family in (False, True)
         for where in ("", "space", "crane")
+        for sweep in (False, True)
         if not (kind and family)  # compare_n is the n-period family's, phases are not
     },
     "distance": _distance,

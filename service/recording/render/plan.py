@@ -15,7 +15,9 @@ Entities, for each quantity ``q`` of position, velocity, acceleration (and jerk 
 - ``/plan/position/waypoints`` and ``/plan/velocity/waypoints``: each waypoint (diamonds) at
   its time, at its position and at the velocity chosen there; ``/plan/position/overshoot``:
   the extreme of an axis that overshoots (triangles);
-- ``/plan/q/contact``: a crane move's first contact with the rack, a red vertical line.
+- ``/plan/q/contact``: a crane move's first contact with the rack, a red vertical line;
+- with ``sweep``, the carried body through its scene, its first contact and its clearance over
+  time (:mod:`.plan_sweep`: ``/sweep``, ``/plan/clearance``, ``/plan/q/sweep_contact``).
 
 ``/phases/<axis>``: the phase lanes of a state-to-state plan. ``/family/q`` (series ``k`` is
 member ``k // shown``, axis ``k % shown``, each in its own colour), ``/space`` (2 or 3 axes:
@@ -35,7 +37,7 @@ import numpy as np
 from core.motion import trapezoid
 from schemas.plan import PlanRequest, PlanResponse
 from service.recording.render import components as c
-from service.recording.render import crane, palette
+from service.recording.render import crane, palette, plan_sweep
 from service.recording.render import plan_marks as marks
 from service.recording.render.documents import g
 from service.recording.render.layouts import CRANE_AXES, plan_quantities
@@ -83,6 +85,9 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
             crane.draw_clearance(rec, ctx.warehouse, plan.clearance, motion, dense)
     elif 2 <= m <= 3:
         _axis_space(rec, dense, plan)
+    if plan.sweep is not None:
+        plots = tuple(plan_quantities(motion.jerk_limited))
+        plan_sweep.draw_sweep(rec, plan, request, dense, _frames(dense.time.size), plots)
     log_plan_summary(rec, plan, labels, bound, marked)
 
 

@@ -3,11 +3,11 @@
 The layout gives the Summary about half the right column of a 1600 × 900 viewer: it holds a
 dozen table rows and a few axes without scrolling. So the per-axis table has one row per axis
 and only what an operator compares across axes; the phases are in their own view (the lanes),
-the waypoints in a table of their own, a crane move's clearance in the first table (its part
-names, first contact in bold), and the family (``compare_n``) in a wide table after
-them. The title is a level 4 heading and the sections bold lines: the viewer's level 1 heading
-takes three lines of the panel. What the marks mean is said by the views' names and legends,
-and the README, not here.
+the waypoints in a table of their own, a crane move's clearance and a sweep's first contact in
+the first table (part names or obstacle indices, first contact in bold), and the family
+(``compare_n``) in a wide table after them. The title is a level 4 heading and the sections
+bold lines: the viewer's level 1 heading takes three lines of the panel. What the marks mean is
+said by the views' names and legends, and the README, not here.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from schemas.plan import PlanResponse
+from service.recording.render import plan_sweep
 from service.recording.render.documents import g, log_summary
 from service.recording.render.writer import Recording
 
@@ -55,6 +56,8 @@ def log_plan_summary(
     ]  # fmt: skip
     if plan.clearance is not None:  # a crane move's result that must not be below the fold
         rows += _clearance(plan)
+    if plan.sweep is not None:  # the same for a sweep
+        rows += plan_sweep.summary_rows(plan)
     m = len(plan.axis_durations)
     head = "| axis | from → to [m] | arrival [s] | peak v, a | n | binds |"
     sep = "|---|---|---|---|---|---|"

@@ -32,6 +32,8 @@ import numpy as np
 import pytest
 
 from service.recording.render import palette
+from tests.recording.test_render_cycle_analytics import CLASSES, RACK
+from tests.recording.test_render_plan import _gantry
 from tests.recording.test_render_support import (
     CYCLE_WAREHOUSE,
     FIG_7,
@@ -53,6 +55,9 @@ PLAN_JERK = {"current_position": [0, 0], "target_position": [10, 4], "max_veloci
              "waypoints": [[6, 2.5]]}  # fmt: skip
 FORK_IN_RACK = {"current_position": [7, 1.5, 1.4], "target_position": [18.2, 1.5, 1.4],
                 "clearance": True}  # fmt: skip
+GANTRY = _gantry({})  # the README's gantry tool, straight into the post
+CYCLE_CLASSES = {**RACK, "storage": "class", "classes": CLASSES, "percentiles": [50, 95],
+                 "arrival_rate": 40.0}  # fmt: skip
 
 
 @dataclass
@@ -78,6 +83,13 @@ SHOTS = [
     Shot("plan-crane", "plan", FORK_IN_RACK,
          {("TimeSeries", "/plan/position"), ("3D", "/warehouse"), ("TextDocument", "/summary")},
          [palette.axis(0), palette.CONTACT], time="first_contact_time"),
+    Shot("plan-sweep", "plan", GANTRY,
+         {("TimeSeries", "/plan/position"), ("TimeSeries", "/plan/clearance"), ("3D", "/sweep"),
+          ("TextDocument", "/summary")},
+         [palette.axis(0), palette.CONTACT, palette.B], time="first_contact_time"),
+    Shot("cycle-time-analytics", "cycle-time", CYCLE_CLASSES,
+         {("2D", "/rack"), ("2D", "/analytics/distribution"), ("TextDocument", "/summary")},
+         [palette.axis(0), palette.axis(1), palette.axis(2), palette.NOW]),
     Shot("distance", "distance", SCENE,
          {("3D", "/distance"), ("TextDocument", "/summary")}),
     Shot("simulate", "simulate", FIG_7,
@@ -210,7 +222,7 @@ def test_recording_opens_in_the_viewer_on_its_layout(viewer, service, renderer, 
     path.write_bytes(rendered.rrd)
     at = None
     if shot.time != "end":
-        at = (out.get("clearance") or out).get(shot.time)
+        at = (out.get("clearance") or out.get("sweep") or out).get(shot.time)
         assert at is not None, shot.time
     png, state = _screenshot(client, proc, path, at)
 

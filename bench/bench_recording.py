@@ -18,7 +18,8 @@ minimal keep-alive HTTP/1.1 client on asyncio streams (:class:`RawClient`, open 
    (a throwaway server started from the machine's binaries), wrk on both at once (32
    connections each), recording on vs off; then the backlog's drain.
 
-Prints a Markdown section (see bench/run.py). Takes about ten minutes.
+Prints a Markdown section (see bench/run.py). Takes about fifteen minutes on 2 cores (the
+backlogs of the recording-on runs drain at the render workers' rate).
 """
 
 from __future__ import annotations

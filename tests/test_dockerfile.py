@@ -5,7 +5,8 @@ by SIGTERM to its whole process group, as ``docker stop`` does.
 
 Paths of the image are mapped into a temporary folder (``/app``, ``/data/recordings``,
 ``/home/asrs``); the steps that only make sense in an image (``useradd``, ``chown``) are
-skipped. The installed size, with the viewer binary removed as the image does, is printed.
+skipped. The installed size, with the viewer binary removed as the image does, is printed and
+bounded (under 1 GiB: the README's figure).
 """
 
 from __future__ import annotations
@@ -146,6 +147,8 @@ def test_the_dockerfile_steps_build_a_service_that_is_healthy_and_stops_cleanly(
     assert not (site / "rerun_cli" / "rerun").exists()
     size = sum(f.stat().st_size for f in venv.rglob("*") if f.is_file())
     print(f"\ninstalled size of the image's Python environment: {size / 2**20:.0f} MiB")
+    # the README's "about 890 MiB instead of 1.17 GiB": without the viewer binary, under 1 GiB
+    assert size < 2**30, f"the image's Python environment is {size / 2**20:.0f} MiB"
 
     port = free_port()
     env.update(HOST="127.0.0.1", PORT=str(port))  # loopback here; 0.0.0.0 in the image

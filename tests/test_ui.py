@@ -1,4 +1,4 @@
-"""The operator page ``/ui`` in a real headless browser: the list, a filter, a recording opened
+"""The operator page ``/ui`` in a real headless browser: the list, the filters, a recording opened
 in the Rerun web viewer the service serves itself, and the login when an API key is set.
 
 Debian's chromium driven by playwright (its own browsers are not downloaded: they need the
@@ -83,6 +83,21 @@ def test_the_page_lists_filters_and_opens_a_recording_in_the_viewer(browser, tmp
         assert page.locator(f"tr[data-id='{plan}']").inner_text().count("duration 7 s") == 1
         assert "single 42.33 s" in page.locator(f"tr[data-id='{cycle}']").inner_text()
         shot(page, tmp_path, "ui-list.png")
+
+        # the time filter: since the cycle's creation (inclusive, UTC) leaves the cycle alone
+        listed = httpx.get(service.base + "/recordings").json()["items"]
+        created = {item["id"]: item["created"] for item in listed}
+        assert created[plan] < created[cycle]
+        page.fill("input[name=since]", created[cycle].removesuffix("+00:00"))
+        page.click("button[type=submit]")
+        page.wait_for_url("**/ui?**since=**")
+        assert [r.get_attribute("data-id") for r in page.locator("tbody tr").all()] == [cycle]
+        page.fill("input[name=since]", "")
+        page.fill("input[name=until]", created[cycle].removesuffix("+00:00"))  # exclusive
+        page.click("button[type=submit]")
+        page.wait_for_url("**/ui?**until=**")
+        assert [r.get_attribute("data-id") for r in page.locator("tbody tr").all()] == [plan]
+        page.goto(service.base + "/ui")
 
         page.select_option("select[name=endpoint]", "plan")
         page.click("button[type=submit]")

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import threading
 from pathlib import Path
 
 import httpx
@@ -18,6 +19,8 @@ from tests.server import Server
 PLAN = {"current_position": [0.0], "target_position": [1.0], "duration": 1.0, "n": 3.0}
 #: [s] the issue's bound on a stop when idle
 IDLE_STOP = 2.0
+#: [s] `docker stop`'s default grace before its SIGKILL
+DOCKER_GRACE = 10.0
 
 
 def children(pid: int) -> list[int]:
@@ -62,6 +65,46 @@ def test_sigterm_to_the_process_group_stops_an_idle_service_within_2_s_with_stat
     wait_for(lambda: not any(Path(f"/proc/{pid}").exists() for pid in family), 10, "no child left")
     log = server.log.read_text()
     assert "exited (code" not in log and "starting another" not in log, log[-3000:]
+    assert "Traceback" not in log, log[-3000:]
+
+
+@pytest.mark.slow
+def test_sigterm_under_load_stops_within_docker_stops_grace_with_status_0(tmp_path):
+    """Requests in flight and render workers mid-backlog: the stop still fits `docker stop`'s
+    default 10 s grace (the README's bound: in-flight requests get the shutdown timeout, the
+    render workers at most 5 s for their batch); every answer before it was a 200."""
+    server = Server(tmp_path / "service.log", ASRS_RENDER_WORKERS="2")
+    done = threading.Event()
+    answered: list[int] = []
+
+    def load() -> None:
+        with httpx.Client(base_url=server.base, timeout=30) as client:
+            while not done.is_set():
+                try:
+                    answered.append(client.post("/plan", json=PLAN).status_code)
+                except httpx.HTTPError:  # the server going away mid-request
+                    return
+
+    threads = [threading.Thread(target=load, daemon=True) for _ in range(8)]
+    try:
+        for t in threads:
+            t.start()
+        wait_for(lambda: gauge(server, "asrs_render_workers") == 2, 60, "two render workers")
+        wait_for(lambda: gauge(server, "asrs_recording_backlog") >= 200, 120, "a backlog")
+    except BaseException:
+        done.set()
+        server.stop()
+        raise
+    os.killpg(server.proc.pid, signal.SIGTERM)  # busy: requests in flight, rows being drawn
+    try:
+        code = server.proc.wait(DOCKER_GRACE)
+    finally:
+        done.set()
+        if server.proc.poll() is None:
+            os.killpg(server.proc.pid, signal.SIGKILL)
+    assert code == 0
+    assert answered and set(answered) == {200}, sorted(set(answered))
+    log = server.log.read_text()
     assert "Traceback" not in log, log[-3000:]
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import rerun as rr
 import rerun.blueprint as rrb
 
-from service.recording.render import palette, rrd
+from service.recording.render import cycle_analytics, palette, rrd
 from service.recording.render.writer import APP_ID
 
 #: The crane's axis names in a /plan response (``axes``) when its axes were planned.
@@ -62,8 +62,8 @@ def key(endpoint: str, response: Any, request: Any = None) -> str:
     """Which layout fits the recording of ``response`` (a validated response model) to
     ``request`` (a planar /simulate is drawn in 2D: its plane is the request's)."""
     if endpoint == "cycle-time":
-        analytics = response.storage != "random" or response.percentiles or response.queue
-        return "cycle-time" + "+jobs" * bool(response.jobs) + "+analytics" * bool(analytics)
+        analytics = cycle_analytics.shows(response)
+        return "cycle-time" + "+jobs" * bool(response.jobs) + "+analytics" * analytics
     if endpoint == "plan":
         where = ""
         if response.axes == CRANE_AXES:

@@ -27,7 +27,6 @@ import json
 import math
 import os
 import re
-import signal
 import statistics
 import subprocess
 import sys
@@ -42,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_recording import ensure_wrk, free_port  # noqa: E402
+from bench_recording import ensure_wrk, free_port, stop  # noqa: E402
 from http_cases import CASES, SMALL, TARGETS, scene_profile  # noqa: E402
 
 
@@ -116,12 +115,7 @@ class Server:
             time.sleep(0.05 if ok else 0.2)
 
     def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(10)
+        stop(self.proc)
 
 
 def wrk(wrk_bin: str, url: str, body_file: Path, connections: int, seconds: float) -> dict:

@@ -67,6 +67,19 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def stop(proc: subprocess.Popen) -> float:
+    """SIGTERM to a service started in its own process group (SIGKILL to the group after a
+    minute); the seconds it took to exit."""
+    started = time.perf_counter()
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    return time.perf_counter() - started
+
+
 def ensure_wrk() -> str:
     found = shutil.which("wrk")
     if found is None and os.geteuid() == 0:
@@ -112,12 +125,7 @@ class Service:
         return pids
 
     def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(10)
+        stop(self.proc)
 
 
 def cpu_seconds(pids: list[int]) -> float:

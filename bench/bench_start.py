@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -32,6 +30,9 @@ from pathlib import Path
 import httpx
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+
+from bench_recording import free_port, stop  # noqa: E402
 
 CRANE = {"from_location": {"bay": 2, "level": 1, "side": "left"},
          "to_location": {"bay": 15, "level": 6, "side": "right"},
@@ -56,12 +57,6 @@ FIRST = {
                   "obstacles": [{"shape": {"kind": "box", "half_extents": [0.1, 5, 1]},
                                  "position": [3, 0]}]},
 }  # fmt: skip
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def env_with(cache: Path, **extra: str) -> dict[str, str]:
@@ -112,14 +107,7 @@ class Launch:
         raise RuntimeError(f"{path} not 200 within {limit} s")
 
     def stop(self) -> float:
-        t = time.perf_counter()
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(10)
-        return time.perf_counter() - t
+        return stop(self.proc)
 
 
 def first_answers(server: Launch) -> dict[str, float]:

@@ -12,6 +12,8 @@ Sections, one per endpoint, each in clearly named functions:
   ``distance_scene_response`` (core -> wire). A scene's obstacles are mapped as columns
   (``distance_obstacles_to_core`` -> ``core.geometry.pack_bodies``) and its results written as
   columns: no Python object per obstacle on either side, no pydantic model per result.
+- cycle-time: ``storage_policy`` (the request's storage fields -> core's policy), used by the
+  route and by its recording's drawing.
 """
 
 from __future__ import annotations
@@ -25,9 +27,17 @@ from typing import Any
 import numpy as np
 
 from core import geometry as g
+from core.asrs import (
+    ClassBasedStorage,
+    RandomStorage,
+    StorageClass,
+    StoragePolicy,
+    TurnoverStorage,
+)
 from core.errors import InvalidInput
 from core.geometry import shapes as sh
 from schemas import distance as wire
+from schemas.cycle_time import CycleTimeRequest
 
 # ==== distance (POST /distance) ==================================================================
 
@@ -330,3 +340,38 @@ def distance_scene_response(scene: g.SceneResult) -> dict[str, Any]:
         c.status.tolist(),
     )
     return {"results": list(results), "nearest": scene.nearest, "min_distance": scene.min_distance}
+
+
+# ---------------------------------------------------------------------------- cycle-time
+
+
+def storage_policy(body: CycleTimeRequest) -> StoragePolicy:
+    """The request's storage policy; its fields must match ``storage`` (a 422 naming the field
+    that does not)."""
+    if body.classes is not None and body.storage != "class":
+        raise InvalidInput(
+            f"classes are given but storage is {body.storage!r}: set storage: 'class' "
+            "or leave classes out",
+            loc=("classes",),
+        )
+    if body.turnover_skew is not None and body.storage != "turnover":
+        raise InvalidInput(
+            f"turnover_skew = {body.turnover_skew} is given but storage is {body.storage!r}: "
+            "set storage: 'turnover' or leave turnover_skew out",
+            loc=("turnover_skew",),
+        )
+    if body.storage == "class":
+        if not body.classes:
+            raise InvalidInput("storage 'class' needs classes (at least one)", loc=("classes",))
+        return ClassBasedStorage(
+            tuple(StorageClass(c.name, c.space_share, c.request_share) for c in body.classes)
+        )
+    if body.storage == "turnover":
+        if body.turnover_skew is None:
+            raise InvalidInput(
+                "storage 'turnover' needs turnover_skew (s in G(x) = x^s, e.g. 0.139 for "
+                "20 % of the space taking 80 % of the requests)",
+                loc=("turnover_skew",),
+            )
+        return TurnoverStorage(body.turnover_skew)
+    return RandomStorage()

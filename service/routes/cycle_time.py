@@ -10,15 +10,10 @@ import math
 
 from core.asrs import (
     AxisTravel,
-    ClassBasedStorage,
     CycleAnalytics,
     DualJob,
     Face,
-    RandomStorage,
     SingleJob,
-    StorageClass,
-    StoragePolicy,
-    TurnoverStorage,
     cycle_analytics,
     cycle_times,
 )
@@ -40,6 +35,7 @@ from schemas.cycle_time import (
     Zone,
 )
 from schemas.warehouse import Location, RackFace
+from service.mappers import storage_policy
 
 #: Requests with up to this many jobs are computed on the event loop.
 INLINE_JOBS = 200
@@ -74,37 +70,6 @@ def _jobs(body: CycleTimeRequest, warehouse: Warehouse | None) -> list[SingleJob
     return jobs
 
 
-def _storage_policy(body: CycleTimeRequest) -> StoragePolicy:
-    """The request's storage policy; its fields must match ``storage``."""
-    if body.classes is not None and body.storage != "class":
-        raise InvalidInput(
-            f"classes are given but storage is {body.storage!r}: set storage: 'class' "
-            "or leave classes out",
-            loc=("classes",),
-        )
-    if body.turnover_skew is not None and body.storage != "turnover":
-        raise InvalidInput(
-            f"turnover_skew = {body.turnover_skew} is given but storage is {body.storage!r}: "
-            "set storage: 'turnover' or leave turnover_skew out",
-            loc=("turnover_skew",),
-        )
-    if body.storage == "class":
-        if not body.classes:
-            raise InvalidInput("storage 'class' needs classes (at least one)", loc=("classes",))
-        return ClassBasedStorage(
-            tuple(StorageClass(c.name, c.space_share, c.request_share) for c in body.classes)
-        )
-    if body.storage == "turnover":
-        if body.turnover_skew is None:
-            raise InvalidInput(
-                "storage 'turnover' needs turnover_skew (s in G(x) = x^s, e.g. 0.139 for "
-                "20 % of the space taking 80 % of the requests)",
-                loc=("turnover_skew",),
-            )
-        return TurnoverStorage(body.turnover_skew)
-    return RandomStorage()
-
-
 def _analytics(body: CycleTimeRequest, face: Face, tlu: float) -> CycleAnalytics:
     """Storage policy, percentiles, dwell point and queue of the request (SPEC §16)."""
     if body.interleave and body.arrival_rate is None:
@@ -114,7 +79,7 @@ def _analytics(body: CycleTimeRequest, face: Face, tlu: float) -> CycleAnalytics
     return cycle_analytics(
         face,
         load_unload_time=tlu,
-        storage=_storage_policy(body),
+        storage=storage_policy(body),
         percentiles=body.percentiles,
         dwell_point=body.dwell_point,
         arrival_rate=body.arrival_rate,

@@ -27,7 +27,7 @@ from schemas.plan import ClearanceOut
 from service.recording.render import components as c
 from service.recording.render import palette
 from service.recording.render.documents import g
-from service.recording.render.plan_marks import vertical
+from service.recording.render.plan_marks import instant
 from service.recording.render.plan_profile import Curves, Motion
 from service.recording.render.writer import Recording
 
@@ -90,12 +90,7 @@ def draw_clearance(
             c.points3d([np.add(at.center, [0.0, 0.0, 1.2])], labels=[text], radii=[0.0],
                        point_colors=[color]),
         )  # fmt: skip
-    for quantity in ("position", "velocity", "acceleration"):
-        values = getattr(dense, quantity)
-        lo, hi = float(values.min()), float(values.max())
-        if hi == lo:
-            lo, hi = lo - 0.5, hi + 0.5
-        vertical(rec, f"plan/{quantity}/contact", when, lo, hi, short, color)
+    instant(rec, dense, ("position", "velocity", "acceleration"), "contact", when, short, color)
 
 
 @functools.lru_cache(maxsize=8)

@@ -27,15 +27,9 @@ import numpy as np
 
 from core.asrs.cycle_time import AxisTravel
 from core.asrs.distributions import Face
-from core.asrs.storage import (
-    ClassBasedStorage,
-    Demand,
-    RandomStorage,
-    StorageClass,
-    StoragePolicy,
-    TurnoverStorage,
-)
+from core.asrs.storage import Demand
 from schemas.cycle_time import CycleTimeRequest, CycleTimeResponse
+from service.mappers import storage_policy
 from service.recording.render import components2d as c2
 from service.recording.render import palette
 from service.recording.render.components import Color
@@ -66,29 +60,23 @@ def draw(rec: Recording, request: CycleTimeRequest, out: CycleTimeResponse) -> N
         _queue(rec, out)
 
 
-def _policy(request: CycleTimeRequest, out: CycleTimeResponse) -> StoragePolicy:
-    """The storage policy the response was computed under (its kind, the request's figures)."""
-    if out.storage == "class" and request.classes:
-        return ClassBasedStorage(
-            tuple(StorageClass(c.name, c.space_share, c.request_share) for c in request.classes)
-        )
-    if out.storage == "turnover" and request.turnover_skew is not None:
-        return TurnoverStorage(request.turnover_skew)
-    return RandomStorage()
+def crane_axes(out: CycleTimeResponse) -> tuple[AxisTravel, AxisTravel]:
+    """The crane's horizontal and vertical axes with the speeds and accelerations the response
+    says were used (constant velocity without accelerations)."""
+    acc = out.max_acceleration
+    return (
+        AxisTravel(out.max_velocity.horizontal, acc.horizontal if acc else math.inf),
+        AxisTravel(out.max_velocity.vertical, acc.vertical if acc else math.inf),
+    )
 
 
 def single_cycle_histogram(
     request: CycleTimeRequest, out: CycleTimeResponse
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(bin edges [s] (BINS + 1), probabilities (BINS)) of the single-command cycle time."""
-    acc = out.max_acceleration
-    face = Face(
-        out.rack.length,
-        out.rack.height,
-        AxisTravel(out.max_velocity.horizontal, acc.horizontal if acc else math.inf),
-        AxisTravel(out.max_velocity.vertical, acc.vertical if acc else math.inf),
-    )
-    demand = Demand(face, _policy(request, out))
+    """(bin edges [s] (BINS + 1), probabilities (BINS)) of the single-command cycle time, under
+    the request's storage policy (a stored request: it was valid)."""
+    face = Face(out.rack.length, out.rack.height, *crane_axes(out))
+    demand = Demand(face, storage_policy(request))
     r = np.linspace(0.0, face.t_max, BINS + 1)
     cdf = demand.cdf(r)
     cdf[0], cdf[-1] = 0.0, 1.0  # every request is within [0, t_max]

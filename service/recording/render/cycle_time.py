@@ -17,7 +17,6 @@ the response says were used, pausing ``load_unload_time`` for each pick-up and d
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -71,13 +70,7 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
 
 def _draw_crane(rec: Recording, out: CycleTimeResponse, cycles: list[Cycle]) -> None:
     """The crane (a point on its mast) through ``cycles``, its x and z, and its events."""
-    accelerations = out.max_acceleration
-    x_axis = AxisTravel(
-        out.max_velocity.horizontal, accelerations.horizontal if accelerations else math.inf
-    )
-    z_axis = AxisTravel(
-        out.max_velocity.vertical, accelerations.vertical if accelerations else math.inf
-    )
+    x_axis, z_axis = cycle_analytics.crane_axes(out)
     t, x, z, ev_t, ev_text = _crane_motion(cycles, out.load_unload_time, x_axis, z_axis)
     rack_face.draw_crane(rec, t, x, z, out.rack.height)
     rec.columns(

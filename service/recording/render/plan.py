@@ -87,7 +87,7 @@ def draw(rec: Recording, job: Any, ctx: Any) -> None:
         _axis_space(rec, dense, plan)
     if plan.sweep is not None:
         plots = tuple(plan_quantities(motion.jerk_limited))
-        plan_sweep.draw_sweep(rec, plan, request, dense, _frames(dense.time.size), plots)
+        plan_sweep.draw_sweep(rec, plan, request, motion, dense, _frames(dense.time.size), plots)
     log_plan_summary(rec, plan, labels, bound, marked)
 
 

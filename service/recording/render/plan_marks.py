@@ -27,6 +27,7 @@ import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -179,6 +180,25 @@ def vertical(
         c.scalars_column(np.array([[lo], [hi], [np.nan]])),
         style=c.series_lines([name], [color], [1.5], aggregate=False),
     )
+
+
+def instant(
+    rec: Recording,
+    curves: Any,
+    quantities: Sequence[str],
+    name: str,
+    t: float,
+    label: str,
+    color: c.Color,
+) -> None:
+    """A vertical line at ``t`` across the plot of each of ``quantities``, from its curves'
+    least to greatest value (``curves``: the dense ``Curves``), as ``/plan/<q>/<name>``."""
+    for quantity in quantities:
+        values = getattr(curves, quantity)
+        lo, hi = float(values.min()), float(values.max())
+        if hi == lo:
+            lo, hi = lo - 0.5, hi + 0.5
+        vertical(rec, f"plan/{quantity}/{name}", t, lo, hi, label, color)
 
 
 @functools.lru_cache(maxsize=128)

@@ -30,8 +30,8 @@ from schemas.plan import PlanRequest, PlanResponse
 from service.recording.render import components as c
 from service.recording.render import palette, shapes
 from service.recording.render.documents import g
-from service.recording.render.plan_marks import vertical
-from service.recording.render.plan_profile import Curves
+from service.recording.render.plan_marks import instant, vertical
+from service.recording.render.plan_profile import Curves, Motion
 from service.recording.render.writer import Recording
 
 
@@ -50,12 +50,13 @@ def draw_sweep(
     rec: Recording,
     plan: PlanResponse,
     request: PlanRequest,
+    motion: Motion,
     dense: Curves,
     frames: np.ndarray,
     plots: tuple[str, ...],
 ) -> None:
     """The sweep's 3D view and its marks on the plots (``plots``: the plotted quantities);
-    ``frames`` are the rows of the dense grid an animation shows."""
+    ``dense`` is ``motion`` on the dense grid, ``frames`` the rows of it an animation shows."""
     out, asked = plan.sweep, request.sweep
     assert out is not None and asked is not None
     contact = out.first_contact_time is not None
@@ -81,8 +82,8 @@ def draw_sweep(
     rec.columns("sweep/body", dense.time[frames], c.translation_column(shift[frames]))
     when = out.first_contact_time if contact else out.min_clearance_time
     where = out.first_contact_position
-    if where is None:  # no contact: the body where it is nearest
-        where = tuple(origin + carried(asked, _position_at(dense, when)).reshape(3))
+    if where is None:  # no contact: the body where it is nearest (the plan evaluated then)
+        where = tuple(origin + carried(asked, motion.at(np.array([when])).position).reshape(3))
     color = palette.CONTACT if contact else palette.SEGMENT
     text = (
         f"first contact at {g(when, 4)} s with #{hit}"
@@ -100,19 +101,8 @@ def draw_sweep(
         )
     _clearance_plot(rec, out, asked.margin)
     if contact:
-        for quantity in plots:
-            values = getattr(dense, quantity)
-            lo, hi = float(values.min()), float(values.max())
-            if hi == lo:
-                lo, hi = lo - 0.5, hi + 0.5
-            short = f"first contact {g(when, 4)} s"
-            vertical(rec, f"plan/{quantity}/sweep_contact", when, lo, hi, short, color)
-
-
-def _position_at(dense: Curves, t: float) -> np.ndarray:
-    """(m, 1): the axes' positions at ``t``, linear between the dense grid's instants (only
-    where the response gives no position: the least clearance of a clear move)."""
-    return np.array([[np.interp(t, dense.time, row)] for row in dense.position])
+        short = f"first contact {g(when, 4)} s"
+        instant(rec, dense, plots, "sweep_contact", when, short, color)
 
 
 def _clearance_plot(rec: Recording, out: Any, margin: float) -> None:

@@ -21,7 +21,7 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
 
-from service.errors import error_responses, install_error_handlers
+from service.errors import HTTP_LEVEL_STATUSES, error_responses, install_error_handlers
 from service.metrics import Metrics
 from service.middleware import RequestContext
 from service.openapi import document
@@ -118,6 +118,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redirect_slashes=False,
         # operation ids are the functions' names: plan, cycle_time, get_recording...
         generate_unique_id_function=lambda route: route.name,
+        # what the HTTP layer may answer to any request, declared on every operation
+        responses=error_responses(*HTTP_LEVEL_STATUSES),
     )
     app.state.settings = settings
     app.state.warmup = Warmup(settings.warmup)

@@ -90,16 +90,25 @@ class ErrorBody(BaseModel):
 
 
 _DESCRIPTIONS = {
+    400: "a malformed HTTP request (request line, headers or framing), closed after the answer",
     401: "missing or wrong API key (`Authorization: Bearer <key>` or `X-API-Key: <key>`)",
     404: "no such path or recording",
-    408: "the request body did not arrive within ASRS_BODY_TIMEOUT_SECONDS",
+    405: "this path with another method: the `Allow` header names the ones it takes",
+    408: "the request's headers did not arrive within ASRS_HEADER_TIMEOUT_SECONDS, or its "
+    "body within ASRS_BODY_TIMEOUT_SECONDS",
     413: "the request body is larger than ASRS_MAX_BODY_BYTES",
     415: "the body is not sent as `content-type: application/json`",
+    431: "the request line and headers are larger than ASRS_MAX_HEADER_BYTES",
     422: "the request breaks the schema or the domain's rules: each entry names the field, "
     "the value and the bound",
     500: "an internal error (a bug; logged with the request id)",
     503: "overloaded (more requests in flight than ASRS_LIMIT_CONCURRENCY): retry",
 }
+
+
+#: Statuses any request can get before it reaches its operation (``service.http``, the router):
+#: declared on every operation.
+HTTP_LEVEL_STATUSES = (400, 405, 408, 431, 503)
 
 
 def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:

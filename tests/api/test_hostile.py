@@ -363,3 +363,27 @@ def test_head_is_answered_and_no_server_header_is_sent(server):
     assert r.status_code == 200 and r.content == b""
     assert int(r.headers["content-length"]) == len(b'{"status":"ok"}')
     assert "server" not in r.headers
+
+
+# -- defect 5: every status the HTTP layer answers is declared --------------------------------
+
+
+def test_every_status_the_http_layer_answers_is_declared_on_the_operation(server):
+    """400, 405, 408 and 431 come before a request reaches its operation; each must still be
+    one the OpenAPI declares for that path (the fuzz run checks the operations' own)."""
+    spec = httpx.get(server.base + "/openapi.json", timeout=HEALTH_TIMEOUT).json()
+    raw = {
+        400: b"POST /plan HTTP/1.1\r\nHost: test\r\nContent-Length: x\r\n\r\n",
+        405: b"GET /plan HTTP/1.1\r\nHost: test\r\nConnection: close\r\n\r\n",
+        408: b"POST /plan HTTP/1.1\r\nHost: test\r\n",  # the rest never comes
+        431: b"POST /plan HTTP/1.1\r\nHost: test\r\nX-Big: " + b"a" * (2 * MAX_HEADER),
+    }
+    for status, request in raw.items():
+        with server.connect(HEADER_TIMEOUT + GRACE) as s:
+            s.sendall(request)
+            reply = read_reply(s)
+        assert status_of(reply) == status, reply[:300]
+        entry = json.loads(body_of(reply))["detail"][0]
+        assert {"type", "loc", "msg"} <= set(entry)
+        declared = spec["paths"]["/plan"]["post"]["responses"]
+        assert str(status) in declared and "$ref" in json.dumps(declared[str(status)])

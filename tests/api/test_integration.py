@@ -162,11 +162,11 @@ def test_openapi_shows_every_example_names_operations_and_declares_every_status(
     for path, item in spec["paths"].items():
         for method, op in item.items():
             declared = set(op["responses"])
-            assert {"200", "500"} <= declared, (path, method)
+            assert {"200", "400", "405", "408", "431", "500", "503"} <= declared, (path, method)
             if op.get("security") != []:
                 assert "401" in declared, (path, method)
             if method == "post":
-                assert {"408", "413", "415", "422", "503"} <= declared, path
+                assert {"413", "415", "422"} <= declared, path
     assert "503" in spec["paths"]["/ready"]["get"]["responses"]
     assert "text/plain" in spec["paths"]["/metrics"]["get"]["responses"]["200"]["content"]
 

@@ -255,3 +255,84 @@ def test_two_services_on_one_recordings_dir_one_restarted_under_load(tmp_path):
             assert s.stop() == 0
     for log in tmp_path.glob("*.log"):
         assert "database is locked" not in log.read_text()
+
+
+def uvicorn_workers(pid: int) -> set[int]:
+    """The uvicorn worker processes of the server ``pid`` (multiprocessing's spawned children;
+    the render workers are ``-m service.recording.worker``)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue  # gone meanwhile
+        if parent == pid and b"spawn_main" in cmdline:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def connections_on(pid: int, port: int) -> int:
+    """How many established TCP connections to ``port`` the process ``pid`` holds."""
+    sockets = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            sockets.add(target[8:-1])
+    established = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        fields = line.split()
+        if int(fields[1].rsplit(":", 1)[1], 16) == port and fields[3] == "01":
+            established.add(fields[9])
+    return len(sockets & established)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_uvicorn_worker_killed_under_load_is_respawned_and_nothing_acknowledged_is_lost(
+    tmp_path,
+):
+    """``ASRS_WORKERS=2``: one uvicorn worker is SIGKILLed mid-burst; uvicorn starts another on
+    the same store, and every id either acknowledged is kept once, its file complete."""
+    rec = tmp_path / "rec"
+    service = Service(tmp_path / "service.log", workers=2, ASRS_RECORDINGS_DIR=str(rec))
+    try:
+        wait_for(lambda: len(uvicorn_workers(service.proc.pid)) == 2, 60, "two uvicorn workers")
+        victims: list[int] = []
+
+        def kill_the_busier() -> None:  # the one serving connections (it may be both)
+            pids = uvicorn_workers(service.proc.pid)
+            victims.append(max(pids, key=lambda p: connections_on(p, service.port)))
+            os.kill(victims[0], signal.SIGKILL)
+
+        acked, states = asyncio.run(burst([service.base], 2000, at={600: kill_the_busier}))
+        victim = victims[0]
+        wait_for(
+            lambda: (now := uvicorn_workers(service.proc.pid)) and len(now) == 2
+            and victim not in now,
+            120,
+            "uvicorn to replace the killed worker",
+        )  # fmt: skip
+        assert set(states) <= {"kept", "no answer"} and states["kept"] == len(acked) >= 1000
+        assert states["no answer"] > 0  # the kill cut requests in flight
+        # and the service goes on answering and recording after the respawn
+        more, more_states = asyncio.run(burst([service.base], 400))
+        assert more_states == Counter(kept=400)
+        store = open_store(Settings(recordings_dir=rec))
+        wait_for(lambda: store.pending()[0] == 0, 300, "the render workers to catch up")
+
+        def file_complete(rid, row):
+            path = store.rrd(row)
+            assert path is not None and path.stat().st_size == row.size, rid
+            assert rrd.is_complete(path), rid
+
+        try:
+            assert_all_kept_once(store, acked + more, file_complete, states["no answer"])
+        finally:
+            store.close()
+    finally:
+        assert service.stop() == 0
+    assert "database is locked" not in service.log.read_text()

@@ -1,20 +1,32 @@
-"""Group commit: the rows of concurrent requests committed together, by one thread.
+"""Group commit: the rows of concurrent requests committed together.
 
 For a store whose commit waits for the disk or the network (PostgreSQL; SQLite with
-``synchronous = FULL``), a request hands its row to the committer and awaits its future; the
-committer thread commits everything that arrived while the previous transaction was in flight,
-in one transaction. Under load, a few commits (round trips, log flushes) serve many requests;
-with one request at a time, a batch is that one row. A failed transaction fails every request
-of its batch (each answers ``"failed"``), none is half-kept.
+``synchronous = FULL``), a request hands its row to the :class:`Committer` thread and awaits
+its future; the thread commits everything that arrived while the previous transaction was in
+flight, in one transaction. Under load, a few commits (round trips, log flushes) serve many
+requests; with one request at a time, a batch is that one row.
+
+An embedded store that does not wait for the disk (SQLite, ``synchronous = NORMAL``) commits on
+the event loop instead (:class:`LoopCommitter`), tens of microseconds, less than a hop to a
+thread: the rows that the loop's requests hand in during one of its iterations are committed
+together at its end. While another process holds the database's write lock, the loop goes on
+serving and the batch is tried again shortly (never SQLite's busy handler, which sleeps a
+millisecond and more with the loop stalled).
+
+Either way a failed transaction fails every request of its batch (each answers ``"failed"``),
+none is half-kept, and no request is answered before its row is committed.
 """
 
 from __future__ import annotations
 
+import asyncio
 import concurrent.futures
 import logging
 import threading
+import time
 from collections import deque
 
+from service.recording.rows import StoreError
 from service.recording.store import Store
 
 log = logging.getLogger("asrs_motion.committer")
@@ -76,3 +88,71 @@ class Committer:
             self._stopped = True
             self._ready.notify()
         self._thread.join(30.0)
+
+
+#: [s] the first and the longest wait between tries of a batch while the database is locked
+LOCKED_RETRY_MIN, LOCKED_RETRY_MAX = 5e-5, 2e-3
+
+
+class LoopCommitter:
+    """Group commit on one event loop (module docstring): :meth:`commit` returns when the row
+    is committed, or raises the store's error. ``locked_timeout`` [s]: how long a batch waits
+    for another process's write lock before it fails."""
+
+    def __init__(self, store: Store, locked_timeout: float) -> None:
+        self.store = store
+        self.locked_timeout = locked_timeout
+        self._batch: deque[tuple[Row, asyncio.Future]] = deque()
+        self._scheduled = False
+        self._locked_since: float | None = None
+        self._delay = LOCKED_RETRY_MIN
+
+    async def commit(self, row: Row) -> None:
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        self._batch.append((row, future))
+        if not self._scheduled:
+            # a callback, run after what the loop has ready now: the rows handed in by this
+            # iteration's other requests join the batch
+            self._scheduled = True
+            loop.call_soon(self._flush, loop)
+        await future
+
+    def _flush(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._scheduled = False
+        while self._batch:
+            batch, size = [], 0
+            while self._batch and len(batch) < BATCH_ROWS and size < BATCH_BYTES:
+                item = self._batch.popleft()
+                batch.append(item)
+                size += len(item[0][3]) + len(item[0][4])
+            try:
+                committed = self.store.try_insert_many([row for row, _ in batch])
+                if not committed and self._locked_too_long():
+                    raise StoreError(f"the database stayed locked for {self.locked_timeout} s")
+            except Exception as exc:  # each request of the batch is answered "failed"
+                self._settle(batch, exc)
+                continue
+            if not committed:  # another process writes: serve the loop, try again shortly
+                self._batch.extendleft(reversed(batch))
+                self._scheduled = True
+                loop.call_later(self._delay, self._flush, loop)
+                self._delay = min(2.0 * self._delay, LOCKED_RETRY_MAX)
+                return
+            self._settle(batch, None)
+
+    def _locked_too_long(self) -> bool:
+        now = time.monotonic()
+        if self._locked_since is None:
+            self._locked_since = now
+        return now - self._locked_since > self.locked_timeout
+
+    def _settle(self, batch: list[tuple[Row, asyncio.Future]], exc: Exception | None) -> None:
+        self._locked_since, self._delay = None, LOCKED_RETRY_MIN
+        for _, future in batch:
+            if future.done():  # its request was cancelled (the client left): the row stays
+                continue
+            if exc is None:
+                future.set_result(None)
+            else:
+                future.set_exception(exc)

@@ -28,13 +28,15 @@ import shutil
 import tempfile
 import threading
 import time
+import weakref
 from pathlib import Path
 from typing import Any
 
 from service.metrics import Metrics, StoreCollector, multiprocess
-from service.recording.committer import Committer
+from service.recording.committer import Committer, LoopCommitter
 from service.recording.pool import WorkerPool
 from service.recording.rows import Row, StoreError
+from service.recording.sqlite import BUSY_TIMEOUT_MS
 from service.recording.store import Store, open_store
 from service.settings import Settings
 
@@ -69,6 +71,7 @@ class Recorder:
         self._on_demand: concurrent.futures.ThreadPoolExecutor | None = None
         self._on_demand_worker: Any = None
         self._committer: Committer | None = None
+        self._loop_committers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         if metrics is not None:
             metrics.add_collector(StoreCollector(self._scrape))
 
@@ -136,9 +139,9 @@ class Recorder:
 
         ``correlation_id`` is the client's own id of the request, kept with the row.
 
-        An embedded store commits here, on the event loop (tens of microseconds: less than a
-        hop to a thread); a store whose commit waits for the disk or the network goes through
-        the committer thread, which commits concurrent requests' rows together.
+        An embedded store commits on the event loop, the rows of one loop iteration together
+        (tens of microseconds: less than a hop to a thread); a store whose commit waits for the
+        disk or the network goes through the committer thread (``service.recording.committer``).
         """
         refused = self._refuse(endpoint, len(request) + len(response))
         if refused is not None:
@@ -148,12 +151,21 @@ class Recorder:
             if self._committer is not None:
                 await asyncio.wrap_future(self._committer.submit(row))
             else:
-                self._require().insert_many([row])
+                await self._loop_committer().commit(row)
         except (StoreError, RuntimeError) as exc:
             return self._failed(endpoint, len(request) + len(response), exc)
         if self.metrics is not None:
             self.metrics.recordings_kept.labels(endpoint).inc()
         return "kept"
+
+    def _loop_committer(self) -> LoopCommitter:
+        """The running loop's group commit (one per loop: a test client runs several)."""
+        loop = asyncio.get_running_loop()
+        committer = self._loop_committers.get(loop)
+        if committer is None:
+            committer = LoopCommitter(self._require(), BUSY_TIMEOUT_MS / 1000)
+            self._loop_committers[loop] = committer
+        return committer
 
     def opt_out(self, endpoint: str) -> str:
         """A request whose client asked for no recording (``X-Record: false``): counted, no row."""

@@ -44,6 +44,10 @@ BUSY_TIMEOUT_MS = 10_000
 STALE_TEMPORARY_SECONDS = 600
 
 
+class _Busy(Exception):
+    """Another connection holds the write lock (a transaction begun without waiting)."""
+
+
 class SqliteStore(Store):
     """Rows in ``recordings.db``, rendered files in day folders beside it."""
 
@@ -65,29 +69,35 @@ class SqliteStore(Store):
         except OSError as exc:
             raise StoreError(f"{self.root}: {exc}") from exc
 
-    def _connect(self) -> sqlite3.Connection:
-        conn = getattr(self._local, "conn", None)
+    def _connect(self, wait: bool = True) -> sqlite3.Connection:
+        """This thread's connection; ``wait=False``: its second one, whose ``busy_timeout`` is 0
+        (a write fails at once while another process holds the lock)."""
+        slot = "conn" if wait else "nowait"
+        conn = getattr(self._local, slot, None)
         if conn is None:
+            busy_ms = BUSY_TIMEOUT_MS if wait else 0
             conn = sqlite3.connect(
-                self.path, timeout=BUSY_TIMEOUT_MS / 1000, isolation_level=None,
+                self.path, timeout=busy_ms / 1000, isolation_level=None,
                 check_same_thread=False,
             )  # fmt: skip
             conn.execute("PRAGMA journal_mode = WAL")
             conn.execute(f"PRAGMA synchronous = {self.synchronous}")
-            conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+            conn.execute(f"PRAGMA busy_timeout = {busy_ms}")
             if not self.autocheckpoint:
                 conn.execute("PRAGMA wal_autocheckpoint = 0")
-            self._local.conn = conn
+            setattr(self._local, slot, conn)
             with self._lock:
                 self._connections.append(conn)
         return conn
 
     @contextlib.contextmanager
-    def _tx(self, write: bool) -> Iterator[Any]:
+    def _tx(self, write: bool, wait: bool = True) -> Iterator[Any]:
         try:
-            conn = self._connect()
+            conn = self._connect(wait)
             conn.execute("BEGIN IMMEDIATE" if write else "BEGIN")
         except sqlite3.Error as exc:
+            if not wait and getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_BUSY:
+                raise _Busy from exc
             self._drop_connection()
             raise StoreError(f"{self.path}: {exc}") from exc
 
@@ -107,15 +117,29 @@ class SqliteStore(Store):
             raise
 
     def _drop_connection(self) -> None:
-        """Forget this thread's connection (a new one is opened next time: the file may be back)."""
-        conn = getattr(self._local, "conn", None)
-        self._local.conn = None
-        if conn is not None:
-            with self._lock:
-                if conn in self._connections:
-                    self._connections.remove(conn)
-            with contextlib.suppress(sqlite3.Error):
-                conn.close()
+        """Forget this thread's connections (new ones are opened next time: the file may be
+        back)."""
+        for slot in ("conn", "nowait"):
+            conn = getattr(self._local, slot, None)
+            setattr(self._local, slot, None)
+            if conn is not None:
+                with self._lock:
+                    if conn in self._connections:
+                        self._connections.remove(conn)
+                with contextlib.suppress(sqlite3.Error):
+                    conn.close()
+
+    def try_insert_many(self, rows: Sequence[tuple]) -> bool:
+        """The request path's commit on the event loop: when another process (a uvicorn or
+        render worker) holds the write lock, give up at once instead of sleeping in SQLite's
+        busy handler (1 ms and more per try, the loop stalled); the recorder yields to the
+        other requests and tries again (``Recorder.record``)."""
+        try:
+            with self._tx(write=True, wait=False) as execute:
+                self._insert_in(execute, rows)
+        except _Busy:
+            return False
+        return True
 
     def checkpoint(self) -> None:
         """Copy the write-ahead log into the database (passive: it waits for nobody)."""

@@ -121,13 +121,23 @@ class Store:
         """Commit pending rows ``(id, endpoint, created_ns, request, response[,
         correlation_id])``, in one transaction: all of them or none."""
         with self._tx(write=True) as execute:
-            for rid, endpoint, created_ns, request, response, *more in rows:
-                execute(
-                    "INSERT INTO recordings (id, endpoint, created_ns, request, response,"
-                    " body_bytes, correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                    (rid, endpoint, created_ns, request, response,
-                     len(request) + len(response), more[0] if more else None),
-                )  # fmt: skip
+            self._insert_in(execute, rows)
+
+    def _insert_in(self, execute: Any, rows: Sequence[tuple]) -> None:
+        for rid, endpoint, created_ns, request, response, *more in rows:
+            execute(
+                "INSERT INTO recordings (id, endpoint, created_ns, request, response,"
+                " body_bytes, correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (rid, endpoint, created_ns, request, response,
+                 len(request) + len(response), more[0] if more else None),
+            )  # fmt: skip
+
+    def try_insert_many(self, rows: Sequence[tuple]) -> bool:
+        """:meth:`insert_many` without waiting for another writer's lock: ``False`` (nothing
+        written) while one holds it. Here it waits, as :meth:`insert_many` does: a ``blocking``
+        store commits through the committer thread, never on the event loop."""
+        self.insert_many(rows)
+        return True
 
     def pending(self) -> tuple[int, int]:
         """``(rows, bytes of their bodies)`` waiting to be rendered."""

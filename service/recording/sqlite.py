@@ -17,7 +17,9 @@ power loss or an OS crash may take the last commits; ``FULL`` flushes it at each
 (``ASRS_SQLITE_SYNCHRONOUS``). Several processes share the file (uvicorn workers, render
 workers): one writer at a time, each write transaction short and begun ``IMMEDIATE`` (so that a
 writer waits for the lock, ``busy_timeout``, instead of failing with "database is locked" when
-a read transaction tries to become a write one), readers never blocked.
+a read transaction tries to become a write one), readers never blocked. The request path alone
+does not wait in SQLite: its commits, on the event loop, give up at once when the lock is taken
+and are tried again while the loop serves (``try_insert_many``, ``committer.LoopCommitter``).
 """
 
 from __future__ import annotations

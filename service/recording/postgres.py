@@ -19,7 +19,7 @@ import psycopg
 import psycopg_pool
 
 from service.recording.rows import Done, Row, StoreError
-from service.recording.store import Store
+from service.recording.store import INSERT_ROW, Store, insert_params
 
 #: [s] to open a connection, and the longest a statement may take: a database that does not
 #: answer fails the request's recording, not the request.
@@ -84,6 +84,15 @@ class PostgresStore(Store):
                     return cur.fetchall() if cur.description is not None else []
 
                 yield execute
+        except (psycopg.Error, psycopg_pool.PoolTimeout) as exc:
+            raise StoreError(f"{self.url}: {type(exc).__name__}: {exc}".strip()) from exc
+
+    def insert_many(self, rows: Sequence[tuple]) -> None:
+        """One transaction, its inserts pipelined (``executemany``): one round trip for the
+        batch of the committer thread, not one per row."""
+        try:
+            with self.pool.connection() as conn, conn.transaction(), conn.cursor() as cur:
+                cur.executemany(self._q(INSERT_ROW), insert_params(rows))
         except (psycopg.Error, psycopg_pool.PoolTimeout) as exc:
             raise StoreError(f"{self.url}: {type(exc).__name__}: {exc}".strip()) from exc
 

@@ -124,13 +124,8 @@ class Store:
             self._insert_in(execute, rows)
 
     def _insert_in(self, execute: Any, rows: Sequence[tuple]) -> None:
-        for rid, endpoint, created_ns, request, response, *more in rows:
-            execute(
-                "INSERT INTO recordings (id, endpoint, created_ns, request, response,"
-                " body_bytes, correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (rid, endpoint, created_ns, request, response,
-                 len(request) + len(response), more[0] if more else None),
-            )  # fmt: skip
+        for params in insert_params(rows):
+            execute(INSERT_ROW, params)
 
     def try_insert_many(self, rows: Sequence[tuple]) -> bool:
         """:meth:`insert_many` without waiting for another writer's lock: ``False`` (nothing
@@ -384,6 +379,22 @@ class Store:
 def _bytes(value: Any) -> Any:
     """A BLOB as ``bytes`` (PostgreSQL gives ``memoryview``)."""
     return bytes(value) if isinstance(value, memoryview) else value
+
+
+INSERT_ROW = (
+    "INSERT INTO recordings (id, endpoint, created_ns, request, response, body_bytes,"
+    " correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)"
+)
+
+
+def insert_params(rows: Sequence[tuple]) -> list[tuple]:
+    """The parameters of :data:`INSERT_ROW` for rows ``(id, endpoint, created_ns, request,
+    response[, correlation_id])``."""
+    return [
+        (rid, endpoint, created_ns, request, response, len(request) + len(response),
+         more[0] if more else None)
+        for rid, endpoint, created_ns, request, response, *more in rows
+    ]  # fmt: skip
 
 
 def open_store(settings: Any, request_path: bool = False) -> Store:

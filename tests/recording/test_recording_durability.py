@@ -65,19 +65,25 @@ def start_server(recordings: Path, port: int, log: Path) -> subprocess.Popen:
     raise RuntimeError("server did not start")
 
 
-async def burst(port: int, total: int, concurrency: int, kill_after: int, proc) -> list[str]:
-    """Fire ``total`` requests; SIGKILL the server once ``kill_after`` answers are in."""
+async def burst(
+    port: int, total: int, concurrency: int, kill_after: int, proc
+) -> tuple[list[str], int]:
+    """Fire ``total`` requests; SIGKILL the server once ``kill_after`` answers are in. The ids
+    received, and how many requests got no answer."""
     received: list[str] = []
+    unanswered = 0
     todo = iter(range(total))
     limits = httpx.Limits(max_connections=concurrency)
     async with httpx.AsyncClient(base_url=f"http://127.0.0.1:{port}", limits=limits) as client:
 
         async def worker() -> None:
+            nonlocal unanswered
             for _ in todo:
                 try:
                     r = await client.post("/cycle-time", json=JOB_BODY, timeout=10)
                 except httpx.HTTPError:
-                    continue  # the server is gone: this client got no promise
+                    unanswered += 1  # the server is gone: this client got no promise
+                    continue
                 assert r.status_code == 200, r.text
                 out = r.json()
                 if out["recording"] == "kept":
@@ -87,7 +93,7 @@ async def burst(port: int, total: int, concurrency: int, kill_after: int, proc) 
                     proc.send_signal(signal.SIGKILL)
 
         await asyncio.gather(*(worker() for _ in range(concurrency)))
-    return received
+    return received, unanswered
 
 
 @pytest.mark.slow
@@ -100,7 +106,9 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
     workers = _children(proc.pid)  # the render worker processes
     assert len(workers) == 2, workers
     try:
-        received = asyncio.run(burst(port, total=900, concurrency=24, kill_after=450, proc=proc))
+        received, unanswered = asyncio.run(
+            burst(port, total=900, concurrency=24, kill_after=450, proc=proc)
+        )
         proc.wait(10)
     finally:
         if proc.poll() is None:
@@ -134,7 +142,9 @@ def test_sigkill_mid_burst_loses_no_acknowledged_recording(tmp_path):
         proc.wait(30)
     incomplete = [rid for rid in received if not rrd.is_complete(_path(recordings, rid))]
     assert incomplete == []
-    assert listing["count"] == len(set(received)) == len(received)  # each recorded once
+    assert len(set(received)) == len(received)  # each id acknowledged once
+    # besides them, at most the requests in flight at the kill (committed, never answered)
+    assert len(received) <= listing["count"] <= len(received) + min(unanswered, 24)
     # The kill really left work for the restart (else this test proves nothing).
     assert pending_at_kill, "the render workers had caught up before the kill; burst harder"
     print(

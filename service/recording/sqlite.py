@@ -50,6 +50,11 @@ class _Busy(Exception):
     """Another connection holds the write lock (a transaction begun without waiting)."""
 
 
+def _busy(exc: sqlite3.Error) -> bool:
+    """SQLITE_BUSY, or one of its extended codes (e.g. SQLITE_BUSY_RECOVERY)."""
+    return (getattr(exc, "sqlite_errorcode", 0) & 0xFF) == sqlite3.SQLITE_BUSY
+
+
 class SqliteStore(Store):
     """Rows in ``recordings.db``, rendered files in day folders beside it."""
 
@@ -98,7 +103,7 @@ class SqliteStore(Store):
             conn = self._connect(wait)
             conn.execute("BEGIN IMMEDIATE" if write else "BEGIN")
         except sqlite3.Error as exc:
-            if not wait and getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_BUSY:
+            if not wait and _busy(exc):
                 raise _Busy from exc
             self._drop_connection()
             raise StoreError(f"{self.path}: {exc}") from exc
@@ -112,6 +117,8 @@ class SqliteStore(Store):
         except sqlite3.Error as exc:
             with contextlib.suppress(sqlite3.Error):
                 conn.execute("ROLLBACK")
+            if not wait and _busy(exc):  # a lock met past BEGIN: nothing written, try again
+                raise _Busy from exc
             raise StoreError(f"{self.path}: {exc}") from exc
         except BaseException:
             with contextlib.suppress(sqlite3.Error):

@@ -36,7 +36,6 @@ from service.metrics import Metrics, StoreCollector, multiprocess
 from service.recording.committer import Committer, LoopCommitter
 from service.recording.pool import WorkerPool
 from service.recording.rows import Row, StoreError
-from service.recording.sqlite import BUSY_TIMEOUT_MS
 from service.recording.store import Store, open_store
 from service.settings import Settings
 
@@ -163,7 +162,8 @@ class Recorder:
         loop = asyncio.get_running_loop()
         committer = self._loop_committers.get(loop)
         if committer is None:
-            committer = LoopCommitter(self._require(), BUSY_TIMEOUT_MS / 1000)
+            store = self._require()
+            committer = LoopCommitter(store, store.locked_timeout)
             self._loop_committers[loop] = committer
         return committer
 

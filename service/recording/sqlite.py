@@ -58,6 +58,8 @@ def _busy(exc: sqlite3.Error) -> bool:
 class SqliteStore(Store):
     """Rows in ``recordings.db``, rendered files in day folders beside it."""
 
+    locked_timeout = BUSY_TIMEOUT_MS / 1000
+
     def __init__(
         self, root: Path, synchronous: str = "NORMAL", autocheckpoint: bool = True
     ) -> None:

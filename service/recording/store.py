@@ -51,6 +51,8 @@ class Store:
     #: True when a commit may wait for the disk or the network: the request path then commits
     #: from a worker thread instead of the event loop.
     blocking = False
+    #: [s] how long a write waits for another process's lock before it fails
+    locked_timeout = 10.0
     #: what ``describe`` says the store is, e.g. "sqlite:/data/recordings/recordings.db"
     url = ""
 

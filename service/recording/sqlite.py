@@ -144,7 +144,7 @@ class SqliteStore(Store):
         """The request path's commit on the event loop: when another process (a uvicorn or
         render worker) holds the write lock, give up at once instead of sleeping in SQLite's
         busy handler (1 ms and more per try, the loop stalled); the recorder yields to the
-        other requests and tries again (``Recorder.record``)."""
+        other requests and tries again (``committer.LoopCommitter``)."""
         try:
             with self._tx(write=True, wait=False) as execute:
                 self._insert_in(execute, rows)

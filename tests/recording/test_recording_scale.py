@@ -95,6 +95,23 @@ def assert_all_kept_once(store, acked: list[str], check_files, unanswered: int =
         check_files(rid, row)
 
 
+def assert_drawn_and_kept_once(rec: Path, acked: list[str], unanswered: int) -> None:
+    """Once the render workers have drawn every row of the embedded store in ``rec``:
+    :func:`assert_all_kept_once`, each file complete and of its row's size."""
+    store = open_store(Settings(recordings_dir=rec))
+    wait_for(lambda: store.pending()[0] == 0, 300, "the render workers to catch up")
+
+    def file_complete(rid, row):
+        path = store.rrd(row)
+        assert path is not None and path.stat().st_size == row.size, rid
+        assert rrd.is_complete(path), rid
+
+    try:
+        assert_all_kept_once(store, acked, file_complete, unanswered)
+    finally:
+        store.close()
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_two_uvicorn_workers_on_sqlite_keep_5000_requests_exactly_once(tmp_path):
@@ -237,18 +254,7 @@ def test_two_services_on_one_recordings_dir_one_restarted_under_load(tmp_path):
         assert restarted and set(states) <= {"kept", "no answer"}
         assert states["kept"] == len(acked) == 1500
         more, _ = asyncio.run(burst([restarted[0].base], 200))
-        store = open_store(Settings(recordings_dir=rec))
-        wait_for(lambda: store.pending()[0] == 0, 300, "the render workers to catch up")
-
-        def file_complete(rid, row):
-            path = store.rrd(row)
-            assert path is not None and path.stat().st_size == row.size, rid
-            assert rrd.is_complete(path), rid
-
-        try:
-            assert_all_kept_once(store, acked + more, file_complete, states["no answer"])
-        finally:
-            store.close()
+        assert_drawn_and_kept_once(rec, acked + more, states["no answer"])
     finally:
         assert a.stop() == 0
         for s in restarted:
@@ -321,18 +327,7 @@ def test_a_uvicorn_worker_killed_under_load_is_respawned_and_nothing_acknowledge
         # and the service goes on answering and recording after the respawn
         more, more_states = asyncio.run(burst([service.base], 400))
         assert more_states == Counter(kept=400)
-        store = open_store(Settings(recordings_dir=rec))
-        wait_for(lambda: store.pending()[0] == 0, 300, "the render workers to catch up")
-
-        def file_complete(rid, row):
-            path = store.rrd(row)
-            assert path is not None and path.stat().st_size == row.size, rid
-            assert rrd.is_complete(path), rid
-
-        try:
-            assert_all_kept_once(store, acked + more, file_complete, states["no answer"])
-        finally:
-            store.close()
+        assert_drawn_and_kept_once(rec, acked + more, states["no answer"])
     finally:
         assert service.stop() == 0
     assert "database is locked" not in service.log.read_text()

@@ -123,8 +123,9 @@ def main() -> None:
     print(f"| analytic vs Monte Carlo 10^6, E(DC) | {a.dual_command:.3f} / {dmean:.3f} s |")
     met = "met" if best <= 0.020 else "not met"
     print(
-        f"\nThe 20 ms target is {met}: the dual-cycle percentiles dominate (a 2-D quadrature per "
-        "probed time, about 3 CDF evaluations per solve); the Monte Carlo's error at 10^6 "
+        f"\nThe 20 ms target is {met}. The dual-cycle percentiles are most of the answer (a 2-D "
+        "quadrature per probed time, compiled: `core.asrs._dual_kernel`; a coarse evaluation "
+        "on a grid, then about 3 exact ones per solve); the Monte Carlo's error at 10^6 "
         f"samples is {0.5 / 1e3:.1e} on F at the median, 25x the analytic answer's."
     )
 

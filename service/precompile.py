@@ -13,7 +13,7 @@ next to the sources (``__pycache__``) unless ``NUMBA_CACHE_DIR`` says otherwise;
 this must see the same ``NUMBA_CACHE_DIR`` as the server (the Docker image sets it in ``ENV``).
 
 The same functions warm a running server, in this order: the GJK kernels (``/ready`` waits
-for them), then the planners', the sweep's and the renderer's.
+for them), then the planners', the cycle analytics', the sweep's and the renderer's.
 """
 
 from __future__ import annotations
@@ -43,6 +43,16 @@ def planners() -> None:
         )  # fmt: skip
 
 
+def cycle_analytics() -> None:
+    """The dual-cycle distribution's kernel (``/cycle-time`` with ``percentiles`` or a queue
+    that interleaves): a 3-class face with both profile regimes."""
+    from core.asrs import AxisTravel, ClassBasedStorage, Face, StorageClass, cycle_analytics
+
+    face = Face(20.0, 8.0, AxisTravel(3.0, 0.5), AxisTravel(1.0, 0.5))
+    classes = (StorageClass("A", 0.2, 0.8), StorageClass("B", 0.8, 0.2))
+    cycle_analytics(face, storage=ClassBasedStorage(classes), percentiles=[50.0])
+
+
 def sweep() -> None:
     """The certified sweep's kernels (``/plan`` with ``sweep`` or ``clearance``)."""
     from core.geometry.sweep import warm_sweep
@@ -61,6 +71,7 @@ def renderer() -> None:
 STAGES: tuple[tuple[str, Callable[[], None]], ...] = (
     ("gjk", gjk),
     ("planners", planners),
+    ("cycle analytics", cycle_analytics),
     ("sweep", sweep),
     ("renderer", renderer),
 )

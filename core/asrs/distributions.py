@@ -31,15 +31,24 @@ Units and frames: see ``core.conventions``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from core.asrs.cycle_time import AxisTravel
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(5)
-#: Bisection steps of :meth:`Face.space_quantile`: halves a bracket of at most 2·10^6 s down to
-#: below 10^-15 of it, i.e. to the float64 rounding of the answer.
-_BISECTIONS = 64
+#: The most steps of :meth:`Face.space_quantile` (about 6 are taken; a bisection alone would
+#: take 64 to reach the rounding of a bracket of 2·10^6 s).
+_NEWTON_STEPS = 64
+
+
+def _speed(axis: AxisTravel, t: np.ndarray) -> np.ndarray:
+    """[m/s] ``d distance_within / dt`` of ``axis`` at ``t`` [s]."""
+    v, a = axis.max_velocity, axis.max_acceleration
+    if axis.constant_velocity:
+        return np.full(np.shape(t), v)
+    return np.where(t <= 2.0 * v / a, 0.5 * a * np.maximum(t, 0.0), v)
 
 
 def one_way_cdf(w: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -80,22 +89,22 @@ class Face:
     horizontal: AxisTravel
     vertical: AxisTravel
 
-    @property
+    @cached_property
     def t_x(self) -> float:
         """[s] time to travel the whole length."""
         return float(self.horizontal.time(self.length))
 
-    @property
+    @cached_property
     def t_z(self) -> float:
         """[s] time to lift the whole height."""
         return float(self.vertical.time(self.height))
 
-    @property
+    @cached_property
     def t_max(self) -> float:
         """[s] the longest one-way leg, ``max(t_x, t_z)``."""
         return max(self.t_x, self.t_z)
 
-    @property
+    @cached_property
     def breakpoints(self) -> tuple[float, ...]:
         """[s] one-way times where a leg's CDF changes formula: full travel, profile switch."""
         return tuple(
@@ -118,14 +127,37 @@ class Face:
         return x * z / (self.length * self.height)
 
     def space_quantile(self, u: np.ndarray) -> np.ndarray:
-        """[s] the one-way time ``r`` with ``F_R(r) = u`` (bisection to float64 rounding)."""
+        """[s] the one-way time ``r`` with ``F_R(r) = u``, to float64 rounding.
+
+        ``F_R`` rises strictly on ``[0, t_max]`` and between its breakpoints it is a polynomial
+        (a product of one quadratic or linear factor per axis): Newton's steps from the middle
+        of the piece holding ``u``, kept inside a bracket that shrinks with every step (a step
+        leaving it bisects), converge quadratically, in about 6 steps.
+        """
         u = np.asarray(u, dtype=float)
-        lo, hi = np.zeros_like(u), np.full_like(u, self.t_max)
-        for _ in range(_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            below = self.space_cdf(mid) < u
-            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-        return 0.5 * (lo + hi)
+        knots = np.array([0.0, *(b for b in self.breakpoints if b < self.t_max), self.t_max])
+        piece = np.clip(np.searchsorted(self.space_cdf(knots), u, side="left"), 1, len(knots) - 1)
+        lo, hi = knots[piece - 1], knots[piece]
+        r = 0.5 * (lo + hi)
+        ends = (u <= 0.0) | (u >= 1.0)  # 0 and t_max: F_R has a multiple root at 0
+        for _ in range(_NEWTON_STEPS):
+            f = self.space_cdf(r) - u
+            lo, hi = np.where(f < 0.0, r, lo), np.where(f > 0.0, r, hi)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = f / self._space_slope(r)
+            done = ends | (np.abs(step) <= 4.0 * np.finfo(float).eps * r)
+            inside = (r - step > lo) & (r - step < hi)
+            r = np.where(done | inside, r - step, 0.5 * (lo + hi))
+            if np.all(done):
+                break
+        return np.where(u <= 0.0, 0.0, np.where(u >= 1.0, self.t_max, r))
+
+    def _space_slope(self, r: np.ndarray) -> np.ndarray:
+        """``F_R'(r)`` [1/s]: each axis's speed while it is short of the face's edge."""
+        x, z = self.corner(r)
+        vx = np.where(x < self.length, _speed(self.horizontal, r), 0.0)
+        vz = np.where(z < self.height, _speed(self.vertical, r), 0.0)
+        return (vx * z + x * vz) / (self.length * self.height)
 
     # ------------------------------------------------------------------ exact expectations
 

@@ -61,8 +61,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from core.asrs.axis_profile import AxisProfile
-from core.asrs.distributions import between_axis_cdf, point_axis_cdf
+from core.asrs._dual_kernel import dual_cdf
+from core.asrs.axis_profile import axis_record
 from core.asrs.storage import Demand
 
 #: Outer rule (r): Gauss-Legendre nodes per part, parts per panel between cuts; the coarse
@@ -92,9 +92,11 @@ class DualCycle:
     def __init__(self, demand: Demand) -> None:
         face = demand.face
         self.demand = demand
-        self.x = AxisProfile(face.horizontal, face.length)
-        self.z = AxisProfile(face.vertical, face.height)
+        self.x = axis_record(face.horizontal, face.length)
+        self.z = axis_record(face.vertical, face.height)
         self.fixed = np.array(sorted({*face.breakpoints, *demand.boundaries}))
+        self.skew = demand.policy.skew if demand.turnover else 0.0
+        self.steps, self.density = demand.density_steps
         # exponent of the turnover substitution r = b ξ^k on panels starting at 0
         # (the arm density is ∝ r^(m s - 1) near 0; singular only when m s < 1)
         m = sum(1 if a.constant_velocity else 2 for a in (face.horizontal, face.vertical))
@@ -102,150 +104,7 @@ class DualCycle:
         self.scale = face.t_max
         # between the cuts the inner integrand is a polynomial of degree <= 5 (3 nodes are
         # exact), except under turnover storage, whose density is F_R^(s-1)
-        self.inner_nodes = INNER_NODES_TURNOVER if demand.turnover else INNER_NODES
-
-    # ---------------------------------------------------------------------- ingredients
-
-    def _arm(self, p: AxisProfile, q: AxisProfile, r):
-        """Arm density ``w_p(r)`` (one-way time ``r`` reached last by axis ``p``) and the arm's
-        extent along ``q``, ``min(d_q(r), size_q)`` [m]."""
-        reach = q.reach(r)
-        space = np.minimum(p.dist(r) / p.size, 1.0) * reach / q.size  # F_R(r)
-        arm = p.speed(r) / p.size * reach / q.size
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = self.demand.abc_slope(space) * arm
-        # r = 0 occurs only on empty padding parts (weight 0), where turnover's slope is inf
-        return np.where((r < p.full) & (space > 0.0), w, 0.0), reach
-
-    def _nodes(self, lo, hi, cuts, n, split=1, roots=None):
-        """Gauss nodes and weights on ``[lo, hi]`` cut at ``cuts`` (..., k; NaN: none), each
-        part split in ``split``; shapes (..., parts·split·n).
-
-        A part ``[a, b]`` is mapped from ``u`` in [0, 1] as ``r = a + (b - a) u``, or as
-        ``a + (b - a) u²`` if ``a`` is one of ``roots`` (..., j): the integrand has a square-root
-        singularity there. Under turnover storage everything is done in ``(r / t_max)^(1/k)``,
-        where the density ``∝ r^(1/k - 1)`` becomes smooth.
-        """
-        k = self.k
-        if k != 1.0:
-            lo, hi, cuts = (self._to_u(v) for v in (lo, hi, cuts))
-            roots = None if roots is None else self._to_u(roots)
-        if roots is not None:
-            cuts = np.concatenate([cuts, roots], -1)
-        cuts = np.where(np.isnan(cuts), lo[..., None], cuts)
-        edges = np.sort(np.clip(cuts, lo[..., None], hi[..., None]), axis=-1)
-        edges = np.concatenate([lo[..., None], edges, hi[..., None]], axis=-1)
-        a, b = edges[..., :-1], edges[..., 1:]
-        # most cuts fall outside [lo, hi]: move the empty parts last and drop the columns
-        # that are empty in every row
-        order = np.argsort(b <= a, axis=-1, kind="stable")
-        a, b = np.take_along_axis(a, order, -1), np.take_along_axis(b, order, -1)
-        used = int(np.max(np.sum(b > a, axis=-1), initial=1))
-        a, b = a[..., :used, None], np.maximum(b[..., :used], a[..., :used])[..., None]
-        xi, w = _GAUSS[n]
-        u = ((np.arange(split)[:, None] + xi) / split).ravel()
-        wu = np.tile(w / split, split)
-        r, wr = a + (b - a) * u, (b - a) * wu
-        if roots is not None:
-            at = np.any(a == roots[..., None, :], axis=-1, keepdims=True)
-            r, wr = np.where(at, a + (b - a) * u * u, r), np.where(at, 2.0 * (b - a) * u * wu, wr)
-        if k != 1.0:
-            r, wr = self.scale * r**k, wr * self.scale * k * r ** (k - 1.0)
-        return r.reshape(*r.shape[:-2], -1), wr.reshape(*r.shape[:-2], -1)
-
-    def _to_u(self, r):
-        return (np.maximum(r, 0.0) / self.scale) ** (1.0 / self.k)
-
-    def _outer(self, t, top, cuts, axes, rule):
-        """Outer nodes on ``[0, top]`` cut at the fixed points, ``cuts`` (list of (n_t, 1)) and,
-        for each of ``axes``, the two points past which a set boundary moves like a square
-        root: ``(t - v/a)/2`` (``ψ``'s top is a plateau) and ``AxisProfile.middle_point``."""
-        tt = t[:, None]
-        fixed = np.broadcast_to(self.fixed, (len(t), len(self.fixed)))
-        roots = [x for a in axes if a.plateau for x in (0.5 * (tt - a.plateau), a.middle_point(tt))]
-        return self._nodes(
-            np.zeros_like(t),
-            top,
-            np.concatenate([fixed, *cuts], -1),
-            *rule,
-            np.concatenate(roots, -1) if roots else None,
-        )
-
-    def _inner_cuts(self, s, r, kinks):
-        """r' cuts of an inner integral with ``y = s - r'``: where ``y`` meets ``r``, ``r'``, a
-        full travel or a profile switch (linear), the fixed points, and ``kinks``."""
-        c = [s - r, 0.5 * s]
-        for a in (self.x, self.z):
-            c.append(s - a.full)
-            if a.switch:
-                c.append(s - a.switch)
-        fixed = np.broadcast_to(self.fixed, (*r.shape, len(self.fixed)))
-        return np.concatenate([np.stack(c, -1), fixed, *kinks], -1)
-
-    # ------------------------------------------------------------------------ the terms
-
-    def _same_arm(self, p: AxisProfile, q: AxisProfile, t, rule):
-        """Both locations reached last by axis ``p``: the x, x (or z, z) term of ``F_W``."""
-        tt = t[:, None]
-        # rho3 (below) reaches the far end of the arm where psi over the whole size,
-        # tau(size - d(r)) + tau(d(r)), equals t - t_p: d(r) = y* or size - y*
-        ends = [0.5 * tt]
-        if not p.cv:
-            y = p.split_point(np.full_like(tt, p.size), tt - p.full)
-            ends += [p.tau(y), p.tau(p.size - y)]
-        r, wr = self._outer(t, np.minimum(p.full, 0.5 * t), ends, (p,), rule)
-        d, s = p.dist(r), tt - r
-        # r' < r: keep psi(d(r')) = tau(D - y) + tau(y) <= s, y = d(r') in [0, y*] u [D - y*, D]
-        # (at constant velocity psi = r <= s: all of [0, r], whatever the rounding)
-        whole = (2.0 * p.tau(0.5 * d) <= s) | p.cv
-        ystar = np.where(whole, 0.0, p.split_point(d, s))
-        rho1 = np.where(whole, r, p.tau(ystar))
-        rho2 = np.where(whole, r, p.tau(d - ystar))
-        # r' > r: tau(d(r') - D) + r' <= s, increasing in r'
-        rho3 = np.clip(p.beyond_point(d, s), r, p.full)
-        # kinks of the z-factor at d_q(y) = |Q(r') - Q(r)|, Q(r) = min(d_q(r), size_q)
-        qr = q.reach(r)
-        kinks = [
-            q.pair_roots(s, qr, 1.0),  # r' < r
-            q.pair_roots(s, -qr, -1.0),  # r' > r, d_q(r') below size_q
-            (s - q.tau(q.size - qr))[..., None],  # r' > r, d_q(r') capped
-        ]
-        # the set is [0, rho3] without (rho1, rho2): one node set cut at both, middle masked
-        ends = np.stack([rho1, rho2, r], -1)
-        rp, wp = self._nodes(
-            np.zeros_like(r), rho3, self._inner_cuts(s, r, [*kinks, ends]), self.inner_nodes
-        )
-        wp = np.where((rp > rho1[..., None]) & (rp < rho2[..., None]), 0.0, wp)
-        weight, reach = self._arm(p, q, rp)
-        f = weight * between_axis_cdf(q.dist(s[..., None] - rp), qr[..., None], reach)
-        return np.sum(wr * self._arm(p, q, r)[0] * np.sum(f * wp, axis=-1), axis=-1)
-
-    def _cross(self, t, rule):
-        """A reached last by x, B by z (the z, x term is equal by symmetry)."""
-        x, z = self.x, self.z
-        tt = t[:, None]
-        cuts = [tt / 3.0, 0.5 * tt, tt - z.full, 0.5 * (tt - z.full)]
-        r, wr = self._outer(t, np.minimum(x.full, t), cuts, (x, z), rule)
-        s, dx, zr = tt - r, x.dist(r), z.reach(r)
-        kinks = [  # where the two overlaps of the x- and z-factors change form
-            x.pair_roots(s, -dx, -1.0),
-            x.pair_roots(s, dx, 1.0),
-            (s - x.tau(x.size - dx))[..., None],
-            z.pair_roots(s, zr, 1.0),
-            z.pair_roots(s, -zr, -1.0),
-        ]
-        hi = np.minimum(z.full, s)
-        rp, wp = self._nodes(np.zeros_like(r), hi, self._inner_cuts(s, r, kinks), self.inner_nodes)
-        y = s[..., None] - rp
-        weight, reach = self._arm(z, x, rp)
-        f = (
-            weight
-            * point_axis_cdf(x.dist(y), dx[..., None], reach)
-            * point_axis_cdf(z.dist(y), z.dist(rp), zr[..., None])
-        )
-        return np.sum(wr * self._arm(x, z, r)[0] * np.sum(f * wp, axis=-1), axis=-1)
-
-    # ------------------------------------------------------------------------ the answer
+        self.inner = (*_GAUSS[INNER_NODES_TURNOVER if demand.turnover else INNER_NODES], 1)
 
     def cdf(self, t, *, rule=OUTER_RULE) -> np.ndarray:
         """``P(W <= t)`` for travel times ``t`` [s] (any shape; the legs only).
@@ -254,14 +113,12 @@ class DualCycle:
         (module docstring), ``COARSE_RULE`` to ~1e-4 at a quarter of the cost.
         """
         t = np.asarray(t, dtype=float)
-        flat = np.maximum(t.ravel(), 0.0)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            total = (
-                self._same_arm(self.x, self.z, flat, rule)
-                + self._same_arm(self.z, self.x, flat, rule)
-                + 2.0 * self._cross(flat, rule)
-            )
-        return np.clip(total, 0.0, 1.0).reshape(t.shape)
+        nodes, split = rule
+        total = dual_cdf(
+            np.ascontiguousarray(t.ravel()), self.x, self.z, self.fixed, self.skew, self.steps,
+            self.density, self.k, self.scale, (*_GAUSS[nodes], split), self.inner,
+        )  # fmt: skip
+        return total.reshape(t.shape)
 
     def quantile(self, p) -> np.ndarray:
         """[s] travel times ``W_p`` with ``F_W(W_p) = p`` for probabilities ``p`` in (0, 1).

@@ -224,13 +224,13 @@ class Demand:
         lo, hi = self._cum[:-1], self._cum[1:]
         return np.clip(u[..., None] - lo, 0.0, hi - lo) @ self._density
 
-    def abc_slope(self, u: np.ndarray) -> np.ndarray:
-        """``G'(u)``: request density at the space share ``u``, relative to random storage."""
-        if self.turnover:
-            s = self.policy.skew
-            with np.errstate(divide="ignore"):
-                return s * np.asarray(u, dtype=float) ** (s - 1.0)
-        return self._density[np.searchsorted(self._cum[1:-1], u, side="left")]
+    @property
+    def density_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(steps, density)``: ``G'(u)``, the request density at the space share ``u``
+        relative to random storage, is ``density[i]`` for ``u`` in ``(steps[i - 1], steps[i]]``
+        under random and class-based storage (the inner cumulative space shares;
+        ``density[0]`` up to ``steps[0]``). Under turnover storage it is ``s u^(s - 1)``."""
+        return np.ascontiguousarray(self._cum[1:-1]), np.ascontiguousarray(self._density)
 
     def cdf(self, r: np.ndarray) -> np.ndarray:
         """``F_req(r) = G(F_R(r))``: share of requests within one-way time ``r`` [s]."""

@@ -11,9 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from core.asrs import AxisTravel, ClassBasedStorage, Face, StorageClass, TurnoverStorage
+from core.asrs import (
+    AxisTravel,
+    ClassBasedStorage,
+    Face,
+    StorageClass,
+    TurnoverStorage,
+    axis_profile,
+)
 from core.asrs.analytics import cycle_analytics
-from core.asrs.axis_profile import AxisProfile
 from core.asrs.dual_cycle import DualCycle
 from core.asrs.storage import Demand, RandomStorage
 from tests.core.crane_mc import Crane, dkw_epsilon
@@ -123,26 +129,41 @@ def bisect(f, lo, hi):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_closed_form_roots_against_bisection(seed):
+    """The compiled scalar roots of core.asrs.axis_profile against bisection on the travel
+    model's own time and distance (``AxisTravel``, numpy)."""
     rng = np.random.default_rng(seed)
     accel = math.inf if seed == 0 else rng.uniform(0.1, 5.0)
-    axis = AxisProfile(AxisTravel(rng.uniform(0.5, 5.0), accel), rng.uniform(1.0, 200.0))
-    r = rng.uniform(0.0, axis.full, 200)
+    travel, size = AxisTravel(rng.uniform(0.5, 5.0), accel), rng.uniform(1.0, 200.0)
+    ax = axis_profile.axis_record(travel, size)
+    tau, dist = travel.time, travel.distance_within
+    r = rng.uniform(0.0, float(tau(size)), 200)
     t = rng.uniform(2.0 * r, 4.0 * r + 1.0)
-    d, s = axis.dist(r), t - r
-    if not axis.cv:  # psi(y) = tau(d - y) + tau(y) = s on [0, d/2], where psi rises above s
-        rises = 2.0 * axis.tau(0.5 * d) > s
-        y = bisect(lambda y: axis.tau(d - y) + axis.tau(y) - s, np.zeros_like(d), 0.5 * d)
-        assert axis.split_point(d, s)[rises] == pytest.approx(y[rises], rel=1e-12, abs=1e-9)
-        m = bisect(lambda x: 2.0 * axis.tau(0.5 * axis.dist(x)) + x - t, np.zeros_like(t), t)
-        assert axis.middle_point(t) == pytest.approx(m, rel=1e-12)
-    b = bisect(lambda x: axis.tau(axis.dist(x) - d) + x - s, r.copy(), s.copy())
-    assert axis.beyond_point(d, s) == pytest.approx(b, rel=1e-12)
-    c = rng.uniform(0.0, 2.0 * axis.size, (200, 1))
+    d, s = dist(r), t - r
+    scalar = {
+        name: np.vectorize(lambda *args, f=getattr(axis_profile, name): f(ax, *args))
+        for name in ("split_point", "middle_point", "beyond_point", "dist", "tau")
+    }
+    assert scalar["dist"](t) == pytest.approx(dist(t), rel=1e-14)
+    assert scalar["tau"](d) == pytest.approx(tau(d), rel=1e-14)
+    if not travel.constant_velocity:  # psi(y) = tau(d - y) + tau(y) = s on [0, d/2]
+        rises = 2.0 * tau(0.5 * d) > s  # where psi rises above s
+        y = bisect(lambda y: tau(d - y) + tau(y) - s, np.zeros_like(d), 0.5 * d)
+        split = scalar["split_point"](d, s)
+        assert split[rises] == pytest.approx(y[rises], rel=1e-12, abs=1e-9)
+        m = bisect(lambda x: 2.0 * tau(0.5 * dist(x)) + x - t, np.zeros_like(t), t)
+        assert scalar["middle_point"](t) == pytest.approx(m, rel=1e-12)
+    b = bisect(lambda x: tau(dist(x) - d) + x - s, r.copy(), s.copy())
+    assert scalar["beyond_point"](d, s) == pytest.approx(b, rel=1e-12)
+    c = rng.uniform(0.0, 2.0 * size, 200)
+    out = np.empty(axis_profile.PAIR_ROOTS)
     for sign in (1.0, -1.0):  # every sign change of d(s - x) + sign d(x) - c on a fine scan
-        roots = axis.pair_roots(s[:, None], c, sign)
-        x = np.linspace(0.0, 1.0, 4001) * s[:, None]
-        f = axis.dist(s[:, None] - x) + sign * axis.dist(x) - c
         for row in range(200):
-            for x0 in x[row, 1:][np.diff(np.sign(f[row])) != 0]:
-                found = roots[row][~np.isnan(roots[row])]
+            found = out[: axis_profile.pair_roots(ax, s[row], c[row], sign, out, 0)]
+            x = np.linspace(0.0, 1.0, 4001) * s[row]
+            f = dist(s[row] - x) + sign * dist(x) - c[row]
+            crossings = x[1:][np.diff(np.sign(f)) != 0]
+            for x0 in crossings:
                 assert np.min(np.abs(found - x0)) <= s[row] / 4000 + 1e-9
+            # and no root where there is no crossing
+            for x1 in found:
+                assert np.min(np.abs(crossings - x1), initial=np.inf) <= s[row] / 4000 + 1e-9

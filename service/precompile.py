@@ -11,6 +11,9 @@ size and modification time and on the CPU, so an edited source or another machin
 (the service then compiles in its background warm-up, ``service.app.Warmup``). The cache lives
 next to the sources (``__pycache__``) unless ``NUMBA_CACHE_DIR`` says otherwise; whatever runs
 this must see the same ``NUMBA_CACHE_DIR`` as the server (the Docker image sets it in ``ENV``).
+numba does not notice a change in a kernel's callee in another file, so this removes every
+cached kernel first when any kernel source changed (:func:`stale_caches`): the Makefile runs it
+again after any source change, and a checkout updated in place never loads stale code.
 
 The same functions warm a running server, in this order: the GJK kernels (``/ready`` waits
 for them), then the planners', the cycle analytics', the sweep's and the renderer's.
@@ -18,10 +21,15 @@ for them), then the planners', the cycle analytics', the sweep's and the rendere
 
 from __future__ import annotations
 
+import hashlib
+import importlib
+import re
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
+from numba.core.registry import CPUDispatcher as Dispatcher
 
 
 def gjk() -> None:
@@ -87,8 +95,77 @@ def compile_all(stages=STAGES) -> dict[str, float]:
     return seconds
 
 
+#: Written into each kernel cache directory: the digest of every kernel source it was built from.
+STAMP = "asrs-kernel-sources.sha256"
+
+
+def kernel_sources() -> list[Path]:
+    """The service's source files that define numba kernels."""
+    root = Path(__file__).resolve().parent.parent
+    return sorted(
+        path
+        for package in ("core", "service")
+        for path in (root / package).rglob("*.py")
+        if re.search(r"^\s*(from numba import|import numba)", path.read_text(), re.MULTILINE)
+    )
+
+
+def stale_caches() -> tuple[str, dict[Path, list[str]]]:
+    """The digest of the kernel sources, and each cache directory whose stamp differs from it
+    with the source stems cached there.
+
+    numba keys a cached kernel on its own file's size and modification time only: a kernel
+    whose callee in *another* file changed (``core.motion.roots`` under
+    ``third_order_steps``) loads the old machine code, silently. So any change to any kernel
+    source makes every kernel cache stale.
+    """
+    sources = kernel_sources()
+    digest = hashlib.sha256()
+    for path in sources:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    hexdigest = digest.hexdigest()
+    stems: dict[Path, list[str]] = {}
+    root = Path(__file__).resolve().parent.parent
+    for path in sources:
+        module = importlib.import_module(".".join(path.relative_to(root).with_suffix("").parts))
+        for obj in vars(module).values():
+            cache_path = getattr(getattr(obj, "stats", None), "cache_path", None)
+            own = isinstance(obj, Dispatcher) and obj.py_func.__module__ == module.__name__
+            if own and cache_path:
+                stems.setdefault(Path(cache_path), []).append(path.stem)
+                break
+    stale = {}
+    for directory, names in stems.items():
+        stamp = directory / STAMP
+        if not stamp.exists() or stamp.read_text().strip() != hexdigest:
+            stale[directory] = sorted(set(names))
+    return hexdigest, stale
+
+
+def remove_stale(stale: dict[Path, list[str]]) -> int:
+    """Remove the cached kernels of ``stale`` (:func:`stale_caches`); how many files."""
+    removed = 0
+    for directory, names in stale.items():
+        for name in names:
+            for cached in (*directory.glob(f"{name}.*.nbi"), *directory.glob(f"{name}.*.nbc")):
+                cached.unlink(missing_ok=True)
+                removed += 1
+    return removed
+
+
+def stamp(digest: str, directories) -> None:
+    """Mark ``directories`` as built from the kernel sources of ``digest``."""
+    for directory in directories:
+        if directory.is_dir():
+            (directory / STAMP).write_text(digest + "\n")
+
+
 def main() -> None:
+    digest, stale = stale_caches()
+    if removed := remove_stale(stale):
+        print(f"kernel sources changed: {removed} cached kernel files removed", flush=True)
     seconds = compile_all()
+    stamp(digest, stale)
     figures = ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items())
     print(f"numba kernels compiled or loaded from the cache: {figures}", flush=True)
 

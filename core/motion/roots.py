@@ -7,6 +7,11 @@ bracket) finds to the last bits. A critical point where ``|p|`` is at rounding l
 root (a tangency), kept as well. This never misses a simple root, unlike a fixed grid, and needs
 no complex arithmetic, unlike the companion matrix; it is the standard isolation scheme (e.g.
 Press et al., Numerical Recipes, §9.5, on bracketing). Compiled with numba.
+
+Most calls (the step-1 polynomials of ``core.motion.third_order_steps``, six per axis) have no
+root or one in the interval: Descartes' rule of signs on the Bernstein coefficients over the
+interval (:func:`_sign_variations`) settles those first, for a tenth of the work (0 changes: no
+root; 1: exactly one, bracketed by the ends); the isolation above runs only when it cannot.
 """
 
 from __future__ import annotations
@@ -135,6 +140,38 @@ def _isolate(c, d, lo, hi, crit, start, stop, out, at):
 
 
 @njit(**_JIT)
+def _sign_variations(c, lo, hi):
+    """Sign changes of ``p``'s Bernstein coefficients on ``[lo, hi]`` (-1: a coefficient at
+    rounding level, or ``lo = hi``, so no conclusion).
+
+    By Descartes' rule in the Bernstein basis, ``p`` has as many roots in ``(lo, hi)`` as sign
+    changes, or fewer by an even number; 0 excludes a root and 1 proves exactly one (and its
+    bracket). The coefficients come from the Taylor shift of ``p`` to ``lo`` (synthetic
+    division), scaled to ``t = (x - lo)/(hi - lo)`` in [0, 1].
+    """
+    w = hi - lo
+    if not w > 0.0:
+        return -1
+    # a[k]: coefficient of t^k of p(lo + w·t)
+    a4, a3, a2, a1, a0 = c[0], c[1], c[2], c[3], c[4]
+    a0 = (((a4 * lo + a3) * lo + a2) * lo + a1) * lo + a0
+    a1 = ((4.0 * a4 * lo + 3.0 * a3) * lo + 2.0 * a2) * lo + a1
+    a2 = (6.0 * a4 * lo + 3.0 * a3) * lo + a2
+    a3 = 4.0 * a4 * lo + a3
+    a1, a2, a3, a4 = a1 * w, a2 * w * w, a3 * w**3, a4 * w**4
+    b = (a0, a0 + 0.25 * a1, a0 + 0.5 * a1 + a2 / 6.0, a0 + 0.75 * a1 + 0.5 * a2 + 0.25 * a3,
+         a0 + a1 + a2 + a3 + a4)  # fmt: skip
+    tol = ROOT_RTOL * (abs(a0) + abs(a1) + abs(a2) + abs(a3) + abs(a4)) * 64.0
+    n = 0
+    for k in range(5):
+        if abs(b[k]) <= tol:
+            return -1
+        if k > 0 and (b[k] < 0.0) != (b[k - 1] < 0.0):
+            n += 1
+    return n
+
+
+@njit(**_JIT)
 def real_roots(c, lo, hi, out):
     """Sorted real roots of ``c[0]·x^4 + ... + c[4]`` (a 5-tuple; leading zeros lower the
     degree) in ``[lo, hi]``, into ``out`` (length >= 12: the first 8 entries are workspace);
@@ -145,6 +182,12 @@ def real_roots(c, lo, hi, out):
     if lo > hi or (c[0] == 0.0 and c[1] == 0.0 and c[2] == 0.0 and c[3] == 0.0):
         return 0
     d1 = _derivative(c)
+    variations = _sign_variations(c, lo, hi)
+    if variations == 0:
+        return 0
+    if variations == 1:  # exactly one root, inside: p(lo) and p(hi) of opposite signs
+        out[8] = _bracketed(c, d1, lo, hi, polyval(c, lo), polyval(c, hi))
+        return 1
     d2 = _derivative(d1)
     # roots of p'' (a quadratic) -> of p' (a cubic) between them -> of p between those
     n2 = _quadratic(d2[2], d2[3], d2[4], lo, hi, out, 0)

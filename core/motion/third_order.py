@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -109,22 +110,23 @@ def timings(rows, durations, counts, blocked):
     """For each row ``(p0, v0, a0, pf, vf, af, V, A, J)`` its sorted distinct extremal
     durations (the brake included) into ``durations[i, :counts[i]]`` and, for each gap between
     two of them, whether it is blocked (``blocked[i, k]``)."""
+    cand, roots, found, kept = steps.workspace()
+    head = np.empty((2, 2))
     for i in range(rows.shape[0]):
         p0, v0, a0, pf, vf, af, V, A, J = rows[i]
         t_ramp, t_hold, jb = brake(v0, a0, V, A, J)
-        head = np.zeros((2, 2))
         head[0] = t_ramp, jb
         head[1] = t_hold, 0.0
         dp, v1, a1 = steps.integrate(v0, a0, head)
         tb = t_ramp + t_hold
         pd = pf - p0 - dp
-        found, _, n = steps.extremal(pd, v1, a1, vf, af, V, A, J)
+        n = steps.sorted_extremal(pd, v1, a1, vf, af, V, A, J, cand, roots, found, kept)
         counts[i] = min(n, durations.shape[1])
         for k in range(counts[i]):
             durations[i, k] = found[k] + tb
         for k in range(counts[i] - 1):
             mid = 0.5 * (found[k] + found[k + 1])
-            blocked[i, k] = steps.of_duration(mid, pd, v1, a1, vf, af, V, A, J)[1] < 0
+            blocked[i, k] = not steps.feasible(mid, pd, v1, a1, vf, af, V, A, J, cand)
 
 
 def brake_phases(v0: float, a0: float, V: float, A: float, J: float) -> list[tuple[float, float]]:
@@ -180,16 +182,16 @@ class ThirdOrderAxis:
     def timings(axes: list[ThirdOrderAxis]) -> list[tuple[float, list] | None]:
         """Each axis's minimum duration and blocked intervals ``(left, right)``, open, [s], in
         one compiled call; None for an axis without an extremal profile."""
-        rows = np.array([[getattr(a, f.name) for f in fields(a)] for a in axes], dtype=np.float64)
+        rows = np.array([_state(a) for a in axes], dtype=np.float64)
         n = rows.shape[0]
         durations = np.empty((n, steps.MAX_CANDIDATES))
         counts = np.zeros(n, dtype=np.int64)
         blocked = np.zeros((n, steps.MAX_CANDIDATES), dtype=np.bool_)
         timings(rows, durations, counts, blocked)
         out: list[tuple[float, list] | None] = []
-        for i in range(n):
-            c, d = int(counts[i]), durations[i].tolist()
-            gaps = [(d[k], d[k + 1]) for k in range(c - 1) if blocked[i, k]]
+        for i, c in enumerate(counts.tolist()):
+            d = durations[i, :c].tolist()
+            gaps = [(d[k], d[k + 1]) for k in np.flatnonzero(blocked[i, : c - 1]).tolist()]
             out.append((d[0], gaps) if c else None)
         return out
 
@@ -232,3 +234,7 @@ class ThirdOrderAxis:
         return profile_from_phases(
             self.p0, self.v0, self.a0, rows, continuous_acceleration=True, total=T
         )
+
+
+#: ``ThirdOrderAxis`` as the row ``(p0, v0, a0, pf, vf, af, V, A, J)`` of :func:`timings`
+_state = attrgetter(*(f.name for f in fields(ThirdOrderAxis)))

@@ -48,7 +48,15 @@ from numba import njit
 
 from core.motion.roots import real_roots
 
-__all__ = ["extremal", "integrate", "of_duration", "within_limits"]
+__all__ = [
+    "extremal",
+    "feasible",
+    "integrate",
+    "of_duration",
+    "sorted_extremal",
+    "within_limits",
+    "workspace",
+]
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -177,10 +185,10 @@ def _c0(pd, v0, a0, af, A, J, K):
 
 
 @njit(**_JIT)
-def _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, n):
-    """Append the up candidates of every step-1 case to ``cand[n:]``; the new count."""
+def _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, n, roots):
+    """Append the up candidates of every step-1 case to ``cand[n:]``; the new count.
+    ``roots``: ``real_roots``' workspace (12)."""
     K = J * (vf - v0) + 0.5 * (a0 * a0 - af * af)
-    roots = np.empty(12)  # real_roots' workspace, then its roots from index 8
     cand[n] = 0.0  # the empty profile: the start is the target state already
     n += 1
     if _vel(cand[n], v0, a0, vf, af, V, A, J, pd, math.nan):
@@ -251,28 +259,48 @@ def _mirror(cand, start, stop):
 def extremal(pd, v0, a0, vf, af, V, A, J):
     """Step 1 (after any brake): the admissible extremal profiles, sorted by duration with
     equal durations merged. Returns ``(durations, profiles, count)``."""
-    cand = np.zeros((MAX_CANDIDATES, 7, 2))
-    n = _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, 0)
-    m = _up_extremal(-pd, -v0, -a0, -vf, -af, V, A, J, cand, n)
+    cand, roots, durations, kept = workspace()
+    count = sorted_extremal(pd, v0, a0, vf, af, V, A, J, cand, roots, durations, kept)
+    out_p = np.empty((count, 7, 2))
+    for k in range(count):
+        out_p[k] = cand[kept[k]]
+    return durations[:count].copy(), out_p, count
+
+
+@njit(**_JIT)
+def workspace():
+    """The buffers of :func:`sorted_extremal`, to be reused from one problem to the next."""
+    return (np.empty((MAX_CANDIDATES, 7, 2)), np.empty(12), np.empty(MAX_CANDIDATES),
+            np.empty(MAX_CANDIDATES, dtype=np.int64))  # fmt: skip
+
+
+@njit(**_JIT)
+def sorted_extremal(pd, v0, a0, vf, af, V, A, J, cand, roots, durations, kept):
+    """Step 1 into the buffers of :func:`workspace`: the admissible extremal profiles' distinct
+    durations, sorted, in ``durations[:count]``, the profile of each in ``cand[kept[k]]``;
+    returns ``count``. Durations within 1e-12 (relative) of the one before are merged."""
+    n = _up_extremal(pd, v0, a0, vf, af, V, A, J, cand, 0, roots)
+    m = _up_extremal(-pd, -v0, -a0, -vf, -af, V, A, J, cand, n, roots)
     _mirror(cand, n, m)
-    durations = np.empty(m)
-    keep = np.zeros(m, dtype=np.bool_)
-    for k in range(m):
-        keep[k] = _accept(cand[k], pd, v0, a0, vf, af, V, A, J, True)
-        durations[k] = cand[k, :, 0].sum()
-    order = np.argsort(np.where(keep, durations, np.inf))
-    out_t = np.empty(m)
-    out_p = np.empty((m, 7, 2))
+    # insertion sort of the admissible ones (stable: equal durations keep their order)
     count = 0
-    for k in order:
-        if not keep[k]:
-            break
+    for k in range(m):
+        if not _accept(cand[k], pd, v0, a0, vf, af, V, A, J, True):
+            continue
+        T = cand[k, :, 0].sum()
+        i = count
+        while i > 0 and durations[i - 1] > T:
+            durations[i], kept[i] = durations[i - 1], kept[i - 1]
+            i -= 1
+        durations[i], kept[i] = T, k
+        count += 1
+    distinct = 0
+    for k in range(count):
         T = durations[k]
-        if count == 0 or T - out_t[count - 1] > 1e-12 * max(T, 1.0):
-            out_t[count] = T
-            out_p[count] = cand[k]
-            count += 1
-    return out_t, out_p, count
+        if distinct == 0 or T - durations[distinct - 1] > 1e-12 * max(T, 1.0):
+            durations[distinct], kept[distinct] = T, kept[k]
+            distinct += 1
+    return distinct
 
 
 # ---- step 2: a profile of a given duration ---------------------------------------------------
@@ -326,14 +354,12 @@ def _combine(far, near, lam, out):
 
 
 @njit(**_JIT)
-def of_duration(T, pd, v0, a0, vf, af, V, A, J):
-    """Step 2 (after any brake): an admissible profile that takes exactly ``T`` and ends in the
-    target, as ``(phases (14, 2), count)``; count -1 when ``T`` is infeasible."""
-    cand = np.zeros((12, 7, 2))
+def _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand):
+    """The bang-bang profiles of duration ``T`` into ``cand`` (12 rows): the indices of the
+    farthest and the least far admissible one (-1: none) and their displacements."""
     n = _up_of_duration(T, v0, a0, vf, af, V, A, J, cand, 0)
     m = _up_of_duration(T, -v0, -a0, -vf, -af, V, A, J, cand, n)
     _mirror(cand, n, m)
-    out = np.zeros((14, 2))
     far = near = -1
     p_far, p_near = -math.inf, math.inf
     for k in range(m):
@@ -346,12 +372,27 @@ def of_duration(T, pd, v0, a0, vf, af, V, A, J):
             p_far, far = p, k
         if p < p_near:
             p_near, near = p, k
-    if far < 0:
-        return out, -1
+    return far, near, p_far, p_near
+
+
+@njit(**_JIT)
+def feasible(T, pd, v0, a0, vf, af, V, A, J, cand):
+    """Whether a profile of exactly ``T`` ends in the target (``cand``: a (12, 7, 2) buffer)."""
+    far, _, p_far, p_near = _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand)
     slack = END_RTOL * (abs(pd) + V * T + V * V / A)
-    if pd > p_far + slack or pd < p_near - slack:
+    return far >= 0 and p_near - slack <= pd <= p_far + slack
+
+
+@njit(**_JIT)
+def of_duration(T, pd, v0, a0, vf, af, V, A, J):
+    """Step 2 (after any brake): an admissible profile that takes exactly ``T`` and ends in the
+    target, as ``(phases (14, 2), count)``; count -1 when ``T`` is infeasible."""
+    cand = np.zeros((12, 7, 2))
+    out = np.zeros((14, 2))
+    if not feasible(T, pd, v0, a0, vf, af, V, A, J, cand):
         return out, -1
-    if p_far - p_near <= slack:
+    far, near, p_far, p_near = _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand)
+    if p_far - p_near <= END_RTOL * (abs(pd) + V * T + V * V / A):
         out[:7] = cand[far]
         return out, 7
     lam = min(max((pd - p_near) / (p_far - p_near), 0.0), 1.0)

@@ -5,7 +5,7 @@
 # ASRS_DATABASE_URL=postgresql://... for several replicas).
 #
 # - The base is pinned to a patch release (pin its digest too where your registry allows).
-# - Every numba kernel is compiled once at build time (python -m service.precompile, ~100 s on 2 cores)
+# - Every numba kernel is compiled once at build time (python -m service.precompile, ~60 s on 2 cores)
 #   into NUMBA_CACHE_DIR, in the image (not /tmp, which a read-only or tmpfs /tmp would hide),
 #   so a container loads them in about a second and is ready in a few.
 # - The rerun viewer binary (rerun_cli, ~280 MB of the wheel) is removed once it has written

@@ -23,7 +23,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed-runtime $@
 
 # numba's kernels compiled once into its cache (next to the sources), so that a server or a
-# test loads them in a second instead of compiling them for a minute and a half; again when a
+# test loads them in a second instead of compiling them for a minute; again when a
 # source changes (all of them when a kernel source changed: numba would not notice that a
 # kernel's callee in another file did; service/precompile.py).
 KERNEL_SOURCES := $(shell find core service -name '*.py' 2>/dev/null)

@@ -2,9 +2,10 @@
 
 ``python -m service.precompile`` runs at install time (the Makefile's ``.venv/.compiled`` stamp,
 the Dockerfile's build step), so that a server started afterwards loads machine code in about
-a second or two instead of compiling it for well over a minute. Measured on a 2-core machine
-(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 104 s in all
-(GJK and scene kernels 64 s, planners 19 s, sweep 19 s, renderer 2.5 s); from the cache 2.4 s.
+a second or two instead of compiling it for a minute. Measured on a 2-core machine
+(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 56 s in all
+(GJK and scene kernels 21 s, planners 16 s, cycle analytics 8 s, sweep 11 s, renderer 1 s);
+from the cache 1.3 s.
 
 The kernels are ``@njit(cache=True)``: numba keys each cached entry on its source file's path,
 size and modification time and on the CPU, so an edited source or another machine recompiles

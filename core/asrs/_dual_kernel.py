@@ -108,8 +108,7 @@ def _nodes(lo, hi, cuts, n_cuts, roots, n_roots, rule, x, z, demand, k, scale, e
     request density (``_density``); returns their count.
 
     The cuts hold the zone boundaries, so the density of class-based storage is one value per
-    part, taken at its middle: looked up per node, it cost two thirds of the time (it kept
-    the compiler from vectorising the integrand's loop).
+    part, taken at its middle: looked up per node, it cost two thirds of the kernel's time.
 
     A part ``[a, b]`` is mapped from ``u`` in [0, 1] as ``r = a + (b - a) u``, or as
     ``a + (b - a) u²`` if ``a`` is one of the roots (a square-root singularity there). With

@@ -304,7 +304,7 @@ def _pack_core(row, verts, position, quat, linear, has_linear, margin):
     return 0
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _tup(r):
     """A packed row as a tuple (passed by value: no reference counting across calls)."""
     return (
@@ -420,12 +420,15 @@ def support_world(row, verts, dx, dy, dz):
     )
 
 
-# Inlined copies for the GJK loop: a call boundary costs more than the support itself (the row
-# tuple is copied and the vertex array reference-counted at every call).
+# For the GJK and EPA loops: support_world with support_local inlined in numba's IR (a call
+# boundary costs more than the support itself: the row tuple is copied and the vertex array
+# reference-counted at every call). Only there: inlined at each of the six call sites in
+# gjk and epa as well, the kernels took twice as long to compile (44 vs 22 s with an empty
+# cache) and ran no faster (bench_distance: every row within its noise).
 _support_local_inl = njit(inline="always", **_JIT)(support_local.py_func)
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _support_world_inl(row, verts, dx, dy, dz):
     lx = row[M] * dx + row[M + 3] * dy + row[M + 6] * dz
     ly = row[M + 1] * dx + row[M + 4] * dy + row[M + 7] * dz
@@ -490,7 +493,7 @@ def shape_support(code, params, verts, d):
 # points that support the closest point to the origin, and the barycentric weights.
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _s1d(p1x, p1y, p1z, p2x, p2y, p2z):
     """Closest point to the origin on the segment ``P1 P2``: the seed paper's eqs (2)-(6).
 
@@ -512,12 +515,12 @@ def _s1d(p1x, p1y, p1z, p2x, p2y, p2z):
     return 3, 1.0 - u, u
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _same_sign(a, b):
     return (a > 0.0 and b > 0.0) or (a < 0.0 and b < 0.0)
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _d2_2(l1, l2, p1x, p1y, p1z, p2x, p2y, p2z):
     x = l1 * p1x + l2 * p2x
     y = l1 * p1y + l2 * p2y
@@ -525,7 +528,7 @@ def _d2_2(l1, l2, p1x, p1y, p1z, p2x, p2y, p2z):
     return x * x + y * y + z * z
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _s2d_edges(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z, e23, e13, e12):
     """Best of the selected triangle edges (``e23``: edge P2P3, ...); returns mask, weights."""
     best = np.inf
@@ -590,12 +593,12 @@ def _s2d(p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z):
     )  # fmt: skip
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _det3(ax, ay, az, bx, by, bz, cx, cy, cz):
     return ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _d2_3(l1, l2, l3, p1x, p1y, p1z, p2x, p2y, p2z, p3x, p3y, p3z):
     x = l1 * p1x + l2 * p2x + l3 * p3x
     y = l1 * p1y + l2 * p2y + l3 * p3y
@@ -812,7 +815,7 @@ def gjk(ra, va, rb, vb, tol, maxit, S, lam, res):
     return n
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _witnesses(S, lam, n, out):
     """``out[O_WA:]``, ``out[O_WB:]`` = the barycentric combinations of the simplex supports."""
     for c in range(3):
@@ -828,7 +831,7 @@ def _witnesses(S, lam, n, out):
 # ---- EPA ---------------------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _face_plane(V, fv, fn, f, ref_normal_face):
     """Unit normal and plane offset of face ``f``; a zero-area face borrows the normal of
     ``ref_normal_face`` (its neighbour) and gets offset +inf so it is never the closest."""
@@ -862,7 +865,7 @@ def _face_plane(V, fv, fn, f, ref_normal_face):
     return False
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _add_vertex(ra, va, rb, vb, V, nv, dx, dy, dz):
     ax, ay, az = support_world(ra, va, dx, dy, dz)
     bx, by, bz = support_world(rb, vb, -dx, -dy, -dz)
@@ -1235,7 +1238,7 @@ def epa(ra, va, rb, vb, tol, maxit, S, n, lam, floor, res):
 # ---- closed forms ------------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _length_unit3(x, y, z):
     """``|(x, y, z)|`` and the unit vector along it (0 and (0, 0, 0) for the zero vector),
     without underflow: below ~1e-150 the squares are subnormal or 0, and a direction divided by
@@ -1271,7 +1274,7 @@ def _sphere_sphere(ra, rb, pen, out):
     )
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _finish_round(
     pax, pay, paz, pbx, pby, pbz, dcore, nx, ny, nz, r_a, r_b, pen, sx, sy, sz, out
 ):  # fmt: skip
@@ -1314,7 +1317,7 @@ def _finish_round(
         _conventional_normal(sx, sy, sz, out)
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _conventional_normal(sx, sy, sz, out):
     """Normal reported when overlapping with ``penetration=False``: ``s`` = b's position minus
     a's, normalised (+z when they coincide)."""
@@ -1533,7 +1536,7 @@ def pair_into(ra, va, rb, vb, tol, maxit, flags, out, ws):
         out[O_STATUS] = est
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _flat_result(out):
     """A pair's ``out`` row as the flat tuple the Python side unpacks (see ``pair``)."""
     return (
@@ -1580,7 +1583,7 @@ def pair(ra, va, rb, vb, tol, maxit, flags):
 # ---- scene ---------------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JIT)
+@njit(**_JIT)
 def _aabb_gap(ra, rows, i):
     g2 = 0.0
     for c in range(3):

@@ -50,6 +50,28 @@ class _Busy(Exception):
     """Another connection holds the write lock (a transaction begun without waiting)."""
 
 
+def _switch_to_wal(conn: sqlite3.Connection) -> None:
+    """``PRAGMA journal_mode = WAL``, again while another connection switches too.
+
+    On a database still in rollback mode (one an older release made) the switch takes an
+    exclusive lock from a shared one; when two connections do it at once, SQLite answers the
+    second "database is locked" at once, without its busy handler, to break the deadlock
+    (two processes starting together: 5 of 200 runs of 4 threads, before). Once the first has
+    switched, the second's switch is a no-op; tried again for up to the busy timeout.
+    """
+    deadline = time.monotonic() + BUSY_TIMEOUT_MS / 1000
+    pause = 0.0005
+    while True:
+        try:
+            conn.execute("PRAGMA journal_mode = WAL")
+            return
+        except sqlite3.OperationalError as exc:
+            if not _busy(exc) or time.monotonic() > deadline:
+                raise
+        time.sleep(pause)
+        pause = min(2 * pause, 0.05)
+
+
 def _busy(exc: sqlite3.Error) -> bool:
     """SQLITE_BUSY, or one of its extended codes (e.g. SQLITE_BUSY_RECOVERY)."""
     return (getattr(exc, "sqlite_errorcode", 0) & 0xFF) == sqlite3.SQLITE_BUSY
@@ -89,7 +111,7 @@ class SqliteStore(Store):
                 self.path, timeout=busy_ms / 1000, isolation_level=None,
                 check_same_thread=False,
             )  # fmt: skip
-            conn.execute("PRAGMA journal_mode = WAL")
+            _switch_to_wal(conn)
             conn.execute(f"PRAGMA synchronous = {self.synchronous}")
             conn.execute(f"PRAGMA busy_timeout = {busy_ms}")
             if not self.autocheckpoint:

@@ -46,7 +46,10 @@ What is left are kinks where two of the inner cuts meet, at points of ``r`` that
 ``|ΔF| <= 1.2e-5`` (median 8e-7) against the same quadrature with 8x the outer nodes, i.e. the
 error of a Monte Carlo of ~10^9 samples. Under turnover storage the density ``g ∝ F_R^(s-1)``
 is singular at ``r = 0`` when ``m s < 1`` (``F_R ∝ r^m`` there, ``m`` = 2 to 4); both integrals
-are then taken in ``u = (r / t_max)^(m s)``, where the weight is smooth.
+are then taken in ``u = (r / t_max)^(m s)``, where the weight is smooth; there the error is
+larger, ``|ΔF| <= 1.1e-4`` over 17 racks at ``s = 0.3`` against the same refinement.
+
+The loops run compiled (``core.asrs._dual_kernel``, about 0.2 ms per ``t``).
 
 Quantiles: ``W >= 2 max(R_A, R_B)`` and, by the triangle inequality, ``W <= 2 (R_A + R_B)``,
 so ``2 q(√p) <= W_p <= 4 q(√p)`` with ``q`` the one-way quantile. A coarse ``F_W`` on a grid

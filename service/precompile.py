@@ -3,9 +3,9 @@
 ``python -m service.precompile`` runs at install time (the Makefile's ``.venv/.compiled`` stamp,
 the Dockerfile's build step), so that a server started afterwards loads machine code in about
 a second or two instead of compiling it for a minute. Measured on a 2-core machine
-(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 56 s in all
-(GJK and scene kernels 21 s, planners 16 s, cycle analytics 8 s, sweep 11 s, renderer 1 s);
-from the cache 1.3 s.
+(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 56-80 s in all
+over two runs (GJK and scene kernels 21-29 s, planners 16-25 s, cycle analytics 8-11 s, sweep
+11-14 s, renderer 1 s); from the cache 1.3 s.
 
 The kernels are ``@njit(cache=True)``: numba keys each cached entry on its source file's path,
 size and modification time and on the CPU, so an edited source or another machine recompiles

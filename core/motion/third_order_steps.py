@@ -157,7 +157,7 @@ def _vel(out, v0, a0, vf, af, V, A, J, pd, T):
         out[5] = 0.0, 0.0
         out[6] = (af + w) / J, J
     if math.isnan(T):
-        out[3, 0] = 0.0
+        out[3] = 0.0, 0.0
         rise_fall, _, _ = integrate(v0, a0, out)
         out[3] = (pd - rise_fall) / V, 0.0
     else:
@@ -270,7 +270,7 @@ def extremal(pd, v0, a0, vf, af, V, A, J):
 @njit(**_JIT)
 def workspace():
     """The buffers of :func:`sorted_extremal`, to be reused from one problem to the next."""
-    return (np.empty((MAX_CANDIDATES, 7, 2)), np.empty(12), np.empty(MAX_CANDIDATES),
+    return (np.zeros((MAX_CANDIDATES, 7, 2)), np.empty(12), np.empty(MAX_CANDIDATES),
             np.empty(MAX_CANDIDATES, dtype=np.int64))  # fmt: skip
 
 

@@ -240,7 +240,7 @@ class Recorder:
                 )
             return self._on_demand
 
-    def _draw_now(self, row: Row) -> bytes | None:
+    def _draw_now(self, row: Row) -> bytes | Path | None:
         """Draw ``row`` in this process's one Rerun thread."""
         if self._on_demand_worker is None:
             from service.recording.worker import Worker

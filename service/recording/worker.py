@@ -32,6 +32,7 @@ import sys
 import threading
 import time
 import uuid
+from pathlib import Path
 from typing import Any
 
 from service.endpoints import ENDPOINTS
@@ -47,6 +48,9 @@ BATCH = 8
 IDLE_POLL = 0.05
 #: [s] how often a worker says it is alive, and looks for rows given up by dead workers.
 HEARTBEAT = 2.0
+#: [s] the longest a fetch waits for another worker drawing the same row (then draws its own
+#: copy without keeping it: that worker may have died holding the lease)
+ON_DEMAND_WAIT = 5.0
 #: [s] back-off while the store cannot be reached (doubling up to the last).
 RETRY_DELAYS = (0.2, 0.5, 1.0, 2.0, 5.0)
 #: niceness of the service's own workers where the idle scheduling class is not available
@@ -164,21 +168,41 @@ class Worker:
             total += n
         return total
 
-    def render_now(self, rid: str) -> bytes | None:
-        """A recording's bytes now (fetching a pending row): drawn and kept if nobody else holds
-        the row, drawn without keeping it if another worker is on it; None if no such row."""
-        job = self.store.claim_one(self.owner, rid, self.lease)
-        if job is not None:
-            done = self.draw([job])
-            if done:
-                self.store.finish(self.owner, done)
-                return done[0].rrd
-            return None
+    def render_now(self, rid: str) -> bytes | Path | None:
+        """A recording now (fetching a pending row): drawn and kept if nobody else holds the
+        row; if another worker is drawing it, the file that worker keeps (waited for up to
+        :data:`ON_DEMAND_WAIT`, then drawn here without keeping it); None if no such row.
+
+        Serving a second drawing of its own would answer other bytes than the kept file (the
+        chunks' ids differ from one drawing to the next): a ``HEAD`` or a later ``GET`` would
+        then disagree with this answer's length.
+        """
+        deadline = time.monotonic() + min(ON_DEMAND_WAIT, self.lease)
+        pause = 0.002
+        while True:
+            job = self.store.claim_one(self.owner, rid, self.lease)
+            if job is not None:
+                done = self.draw([job])
+                if done:
+                    self.store.finish(self.owner, done)
+                    return done[0].rrd
+                return None
+            row = self.store.get(rid)
+            if row is None or row.state == "failed":
+                return None
+            if row.state == "kept":
+                data = self.store.rrd(row)
+                if data is not None:
+                    return data
+                return self.redraw(rid)  # kept, but its file is gone
+            if time.monotonic() >= deadline:
+                break
+            time.sleep(pause)  # the other worker is drawing it: milliseconds, usually
+            pause = min(2 * pause, 0.05)
         job = self.store.job(rid)
         if job is None:
             return None
-        rendered = self.renderer.render(self._parse(job))
-        return rendered.rrd
+        return self.renderer.render(self._parse(job)).rrd
 
     def redraw(self, rid: str) -> bytes | None:
         """A kept row's bytes drawn again, and kept again (its file was lost)."""

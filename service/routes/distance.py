@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from core import geometry
+from core.geometry.warmup import is_warm
 from schemas.distance import DistanceRequest
 from service.mappers import distance_call, distance_pair_response, distance_scene_response
 
@@ -22,8 +23,11 @@ INLINE_OBSTACLES = 100
 
 def inline(body: DistanceRequest) -> bool:
     """A pair or a small scene takes microseconds, less than the hop to the thread pool; large
-    scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop."""
-    return body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES
+    scenes (up to 10,000 bodies, tens of milliseconds) must not hold the event loop, nor does
+    any request before the GJK kernels are in (with an empty numba cache the first one would
+    compile them for tens of seconds, on the loop, and /health with it)."""
+    small = body.obstacles is None or len(body.obstacles) <= INLINE_OBSTACLES
+    return small and is_warm()
 
 
 def compute(body: DistanceRequest, warehouse: object = None) -> dict[str, Any]:

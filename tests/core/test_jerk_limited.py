@@ -299,3 +299,23 @@ def test_extreme_magnitudes_give_a_plan_or_a_domain_error() -> None:
         assert np.all(np.isfinite(r.position)) and np.all(np.isfinite(r.velocity))
         planned += 1
     assert planned >= 100
+
+
+def test_step_1_does_not_depend_on_what_its_reused_buffers_held():
+    """``timings`` reuses one workspace from axis to axis: every candidate must be written
+    whole. Buffers filled with NaN and with zeros give the same durations and profiles."""
+    from core.motion.third_order_steps import sorted_extremal, workspace
+
+    for state in random_states(48, 200, 1):
+        axis = ThirdOrderAxis(*(float(x[0]) for x in state))
+        _, _, args = axis._problem()
+        answers = []
+        for fill in (0.0, np.nan):
+            cand, roots, durations, kept = workspace()
+            for buffer in (cand, roots, durations):
+                buffer.fill(fill)
+            n = sorted_extremal(*args, cand, roots, durations, kept)
+            answers.append((durations[:n].tolist(), cand[kept[:n]].tolist()))
+        assert answers[0] == answers[1]
+        reachable = abs(axis.vf - axis.af * abs(axis.af) / (2 * axis.jmax)) <= axis.vmax
+        assert len(answers[0][0]) >= 1 or not reachable

@@ -11,6 +11,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -77,6 +78,36 @@ def complete(store, row) -> bool:
         finally:
             path.unlink()
     return rrd.is_complete(data)
+
+
+def test_a_fetch_while_another_worker_draws_the_row_answers_the_file_it_keeps(settings):
+    """The on-demand drawing of a row another worker holds waits for that worker's file instead
+    of answering a second drawing of its own: two drawings differ in bytes (the chunks' ids),
+    so its answer would disagree with the kept file a ``HEAD`` or a later ``GET`` reports."""
+    (rid,) = record(settings, SMALL_PLAN)
+    store = open_store(settings)
+    drawer, fetcher = Worker(settings, store=store), Worker(settings, store=store)
+    try:
+        job = store.claim_one(drawer.owner, rid, drawer.lease)
+        assert job is not None  # the drawer holds the row: the fetcher cannot claim it
+        answered = []
+        fetch = threading.Thread(target=lambda: answered.append(fetcher.render_now(rid)))
+        fetch.start()
+        wait_for(lambda: store.get(rid).attempts >= 1 and fetch.is_alive(), 30, "the fetch")
+        done = drawer.draw([job])
+        store.finish(drawer.owner, done)
+        fetch.join(30)
+        assert not fetch.is_alive()
+        row = store.get(rid)
+        assert row.state == "kept" and row.attempts == 1  # drawn and kept once
+        kept = store.rrd(row)
+        kept = kept if isinstance(kept, bytes) else kept.read_bytes()
+        got = answered[0] if isinstance(answered[0], bytes) else answered[0].read_bytes()
+        assert got == kept == done[0].rrd
+    finally:
+        drawer.close()
+        fetcher.close()
+        store.close()
 
 
 @pytest.mark.slow

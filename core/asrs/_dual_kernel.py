@@ -25,6 +25,7 @@ from core.asrs.axis_profile import (
     SIZE,
     SWITCH,
     beyond_point,
+    clip,
     dist,
     middle_point,
     pair_roots,
@@ -38,15 +39,6 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": Fal
 #: Room in the cut buffers beyond the fixed points: the inner integral of the cross term has
 #: the most, 6 linear cuts and 4 · PAIR_ROOTS + 1 kinks.
 _CUT_ROOM = 8 + 5 * PAIR_ROOTS
-
-
-@njit(inline="always", **_JIT)
-def _clip(x, lo, hi):
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
 
 
 # ---- the density and the arms --------------------------------------------------------------
@@ -83,11 +75,11 @@ def _between(w, a, b):
     lo, hi = min(a, b), max(a, b)
     w = max(w, 0.0)
     if not lo > 0.0:
-        return _clip(w / hi, 0.0, 1.0) if hi > 0.0 else 1.0
+        return clip(w / hi, 0.0, 1.0) if hi > 0.0 else 1.0
     c = hi - w
     phi = 0.0 if c <= 0.0 else (0.5 * c * c if c <= lo else lo * c - 0.5 * lo * lo)
     cut = 0.5 * max(lo - w, 0.0) ** 2 + phi
-    return _clip(1.0 - cut / (lo * hi), 0.0, 1.0)
+    return clip(1.0 - cut / (lo * hi), 0.0, 1.0)
 
 
 @njit(inline="always", **_JIT)
@@ -95,7 +87,7 @@ def _point(w, c, m):
     """``P(|X - c| <= w)``, ``X ~ U(0, m)``."""
     if not m > 0.0:
         return 1.0 if abs(c) <= w else 0.0
-    return _clip((min(c + w, m) - max(c - w, 0.0)) / m, 0.0, 1.0)
+    return clip((min(c + w, m) - max(c - w, 0.0)) / m, 0.0, 1.0)
 
 
 # ---- nodes on a cut interval ---------------------------------------------------------------
@@ -227,7 +219,7 @@ def _same_arm(p, q, t, problem, rules, buffers):
         else:
             ystar = split_point(p, d, s)
             rho1, rho2 = tau(p, ystar), tau(p, d - ystar)
-        rho3 = _clip(beyond_point(p, d, s), r, p[FULL])
+        rho3 = clip(beyond_point(p, d, s), r, p[FULL])
         qr = reach(q, r)
         m = _linear_cuts(x, z, s, r, fixed, cuts)
         # kinks of the q-factor at d_q(y) = |Q(r') - Q(r)|, Q(r) = min(d_q(r), size_q)
@@ -320,5 +312,5 @@ def dual_cdf(t, x, z, fixed, skew, steps, density, k, scale, outer_rule, inner_r
             + _same_arm(z, x, ti, problem, rules, buffers)
             + 2.0 * _cross(ti, problem, rules, buffers)
         )
-        out[i] = _clip(total, 0.0, 1.0)
+        out[i] = clip(total, 0.0, 1.0)
     return out

@@ -101,7 +101,7 @@ def split_point(ax, d, s):
         x = a * (s - d / v - k) / v
         u = v / math.sqrt(a) * x / (1.0 + math.sqrt(max(1.0 - x, 0.0)))
         y = u * u
-    return _clip(y, 0.0, 0.5 * d)
+    return clip(y, 0.0, 0.5 * d)
 
 
 @njit(**_JIT)
@@ -197,7 +197,7 @@ def _quadratic_roots(a, b, c):
 
 
 @njit(inline="always", **_JIT)
-def _clip(x, lo, hi):
+def clip(x, lo, hi):
     """``x`` within ``[lo, hi]``; NaN stays NaN."""
     if x < lo:
         return lo

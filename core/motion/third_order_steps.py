@@ -376,11 +376,18 @@ def _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand):
 
 
 @njit(**_JIT)
+def _reachable(far, p_far, p_near, pd, T, V, A):
+    """Whether ``pd`` lies between the least far and the farthest profile of duration ``T``
+    (``far`` -1: there is none), within the end state's tolerance; and that tolerance."""
+    slack = END_RTOL * (abs(pd) + V * T + V * V / A)
+    return far >= 0 and p_near - slack <= pd <= p_far + slack, slack
+
+
+@njit(**_JIT)
 def feasible(T, pd, v0, a0, vf, af, V, A, J, cand):
     """Whether a profile of exactly ``T`` ends in the target (``cand``: a (12, 7, 2) buffer)."""
     far, _, p_far, p_near = _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand)
-    slack = END_RTOL * (abs(pd) + V * T + V * V / A)
-    return far >= 0 and p_near - slack <= pd <= p_far + slack
+    return _reachable(far, p_far, p_near, pd, T, V, A)[0]
 
 
 @njit(**_JIT)
@@ -389,10 +396,11 @@ def of_duration(T, pd, v0, a0, vf, af, V, A, J):
     target, as ``(phases (14, 2), count)``; count -1 when ``T`` is infeasible."""
     cand = np.zeros((12, 7, 2))
     out = np.zeros((14, 2))
-    if not feasible(T, pd, v0, a0, vf, af, V, A, J, cand):
-        return out, -1
     far, near, p_far, p_near = _farthest_and_nearest(T, pd, v0, a0, vf, af, V, A, J, cand)
-    if p_far - p_near <= END_RTOL * (abs(pd) + V * T + V * V / A):
+    ok, slack = _reachable(far, p_far, p_near, pd, T, V, A)
+    if not ok:
+        return out, -1
+    if p_far - p_near <= slack:
         out[:7] = cand[far]
         return out, 7
     lam = min(max((pd - p_near) / (p_far - p_near), 0.0), 1.0)

@@ -9,7 +9,11 @@ forever (its keep-alive timer starts only after a first response). This protocol
   its complete headers; beyond: 408 and closed (a connection that sent nothing is just closed);
 - ``ASRS_LIMIT_CONCURRENCY`` answered as a JSON 503 with ``Retry-After`` (uvicorn's own is
   plain text);
-- uvicorn's 400 for a malformed request, in the error shape.
+- uvicorn's 400 for a malformed request, in the error shape;
+- ``TCP_NODELAY`` on every connection: asyncio sets it only on sockets whose protocol number
+  says TCP, and the listening socket that uvicorn shares with its worker processes is made
+  with protocol 0, so with ``ASRS_WORKERS`` > 1 every response waited for the client's delayed
+  ACK (Nagle): 44 ms per request, 720 req/s at 32 connections.
 
 The body's own limits (size, time) are the middleware's (:mod:`service.middleware`); the
 keep-alive timeout and the graceful-shutdown timeout are uvicorn's, set by
@@ -21,6 +25,7 @@ from __future__ import annotations
 import asyncio
 import functools
 import json
+import socket
 from typing import Any
 
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
@@ -98,6 +103,9 @@ class BoundedHttpToolsProtocol(HttpToolsProtocol):
     # -- asyncio.Protocol --------------------------------------------------------------------
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
+        sock = transport.get_extra_info("socket")
+        if sock is not None and sock.family in (socket.AF_INET, socket.AF_INET6):
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         super().connection_made(transport)
         self._arm()
 

@@ -13,6 +13,13 @@ size and time (:mod:`service.middleware`); no ``server`` header; one access-log 
 request with its ids (``asrs_motion.access``, instead of uvicorn's). Bound beyond loopback
 without ``ASRS_API_KEY``, it says at start that anyone who reaches it can read every request.
 
+The event loop is asyncio's, not uvloop (uvicorn's choice when it is installed): under load,
+uvloop took in one new connection per turn of the loop, after serving every connection it
+already had, so the 32nd connection of a client opened against a busy worker had its first
+answer seconds late (wrk, 32 connections, /cycle-time with 100 jobs: its first request 1.8 s
+after the first connection's; p99 14x p50). asyncio accepts them all at once; requests/s were
+the same within the noise, p99 came down to 1.3-1.7x p50 (docs/benchmarks.md "HTTP").
+
 SIGTERM or SIGINT stops it, sent to this process or to its whole group (systemd, ``docker
 stop`` of a shell, Ctrl-C): the render workers ignore them and are stopped from here; uvicorn
 finishes the requests in flight (at most ``ASRS_SHUTDOWN_TIMEOUT_SECONDS``), the render workers
@@ -108,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             log_config=logging_setup,
             access_log=False,  # the service's own, with the request's ids
             http=BoundedHttpToolsProtocol,
+            loop="asyncio",  # not uvloop: it starved new connections under load (docstring)
             timeout_keep_alive=settings.keep_alive_seconds,  # type: ignore[arg-type]
             limit_concurrency=settings.limit_concurrency,
             timeout_graceful_shutdown=settings.shutdown_timeout_seconds,  # type: ignore[arg-type]

@@ -130,7 +130,7 @@ def test_a_connection_is_set_tcp_nodelay_on_a_listening_socket_made_as_uvicorn_s
         listener.bind(("127.0.0.1", 0))
         assert listener.proto == 0
         srv = await asyncio.get_running_loop().create_server(factory, sock=listener)
-        reader, writer = await asyncio.open_connection(*listener.getsockname())
+        _reader, writer = await asyncio.open_connection(*listener.getsockname())
         protocol = await asyncio.wait_for(made, 10)
         sock = protocol.transport.get_extra_info("socket")
         flag = sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import gc
 import logging
+import subprocess
+import sys
 import threading
+import time
+from collections.abc import Iterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
@@ -46,16 +50,38 @@ class Readiness(BaseModel):
     recorder: dict[str, Any] = Field(description="the recorder's state: 'ok', 'faulted' (why)")
 
 
+def _stale_cache() -> bool:
+    """Whether numba's cache was not built by ``service.precompile`` for these sources."""
+    from service import precompile
+
+    try:
+        return bool(precompile.stale_caches()[1])
+    except Exception:  # e.g. an unreadable cache folder: warm up in this process, as before
+        log.exception("could not check numba's cache")
+        return False
+
+
 class Warmup:
     """Compiles (or loads from numba's cache) the service's kernels in a background thread:
     the GJK kernels first (``/ready`` is false until they are in), then the planners', the
-    sweep's and the renderer's (``service.precompile``, which the install also runs, so that a
-    server started from an installed venv loads them in about a second)."""
+    cycle analytics', the sweep's and the renderer's (``service.precompile``).
+
+    From a cache the install built for these sources (the Makefile's ``.venv/.compiled``, the
+    Docker build) each stage loads in this process, about a second in all. With a stale or
+    empty cache, ``python -m service.precompile --progress`` compiles them in a child process,
+    and each stage is loaded here once the child says it is in the cache: numba's compiler
+    holds the GIL for seconds at a time, which in this process stalled the event loop (every
+    request, and a SIGTERM's shutdown: 3 s) and kept the requests' own compilations from
+    running beside it on the other core. :meth:`stop` (the server is stopping) kills the child.
+    """
 
     def __init__(self, enabled: bool) -> None:
         self.done = threading.Event()
         self.error: str | None = None
         self.seconds: float | None = None
+        self._stopping = threading.Event()
+        self._child: subprocess.Popen | None = None
+        self._lock = threading.Lock()
         if not enabled:
             self.done.set()
 
@@ -64,26 +90,88 @@ class Warmup:
             return
         threading.Thread(target=self._run, name="gjk-warmup", daemon=True).start()
 
+    def stop(self) -> None:
+        """Stop the warm-up: a compiling child is killed (numba writes each cache file whole)."""
+        with self._lock:
+            self._stopping.set()
+            child = self._child
+        if child is not None and child.poll() is None:
+            child.kill()
+            child.wait()
+
     def _run(self) -> None:
         from service import precompile
 
-        first, *rest = precompile.STAGES
+        started = time.perf_counter()
+        (first, _), *rest = precompile.STAGES
+        stages = dict(precompile.STAGES)
         try:
-            self.seconds = precompile.compile_all([first])[first[0]]
+            compiled = self._compile_in_child() if _stale_cache() else None
+            self._load(first, stages, compiled)
+            self.seconds = time.perf_counter() - started
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why
             log.exception("GJK warm-up failed")
             self.error = f"{type(exc).__name__}: {exc}"
+            return
+        if self._stopping.is_set():
             return
         self.done.set()
         # then the rest (until the planners' kernels are in, state-to-state plans go to the
         # thread pool: core.motion.state_to_state.kernels_ready)
         try:
-            precompile.compile_all(rest)
+            for name, _ in rest:
+                self._load(name, stages, compiled)
         except Exception:  # the requests compile what they need themselves, later
             log.exception("warming the planners, the sweep or the renderer failed")
+        for _ in compiled or ():  # the child's last lines, and its exit status
+            pass
         # what the warm-up built lives as long as the process: out of every later collection
         # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
         gc.freeze()
+
+    def _load(self, name: str, stages: dict, compiled: Iterator[str] | None) -> None:
+        """Stage ``name`` in this process, once the child (if any) has compiled it: loaded from
+        the cache, or compiled here if the child failed or was stopped."""
+        if compiled is not None:
+            for done in compiled:  # the child compiles the stages in order
+                if done == name:
+                    break
+        if self._stopping.is_set():
+            return
+        stages[name]()
+
+    def _compile_in_child(self) -> Iterator[str]:
+        """Start ``python -m service.precompile --progress``; the names of the stages it has
+        compiled, as it reports them (ends when the child exits)."""
+        from service import precompile
+
+        with self._lock:
+            if self._stopping.is_set():
+                return iter(())
+            self._child = child = subprocess.Popen(
+                [sys.executable, "-m", "service.precompile", "--progress"],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+        log.info("numba's cache is stale or empty: compiling the kernels in process %d", child.pid)
+
+        def reported() -> Iterator[str]:
+            assert child.stdout is not None
+            for line in child.stdout:
+                if line.startswith(precompile.PROGRESS):
+                    yield line[len(precompile.PROGRESS) :].strip()
+            status = child.wait()
+            if status < 0 and not self._stopping.is_set():
+                # a signal: the server is being stopped (a group's SIGTERM reaches the child
+                # first), or the child was killed; compiling here would hold the shutdown
+                self.error = f"the compiling process {child.pid} was killed by signal {-status}"
+                log.error("%s: the kernels compile at their first use", self.error)
+                self._stopping.set()
+            elif status != 0:
+                log.warning("compiling the kernels failed (status %d): compiling here", status)
+
+        return reported()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -102,6 +190,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            app.state.warmup.stop()
             app.state.recorder.stop()
 
     app = FastAPI(

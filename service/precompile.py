@@ -17,16 +17,23 @@ cached kernel first when any kernel source changed (:func:`stale_caches`): the M
 again after any source change, and a checkout updated in place never loads stale code.
 
 The same functions warm a running server, in this order: the GJK kernels (``/ready`` waits
-for them), then the planners', the cycle analytics', the sweep's and the renderer's.
+for them), then the planners', the cycle analytics', the sweep's and the renderer's. A server
+that finds the cache stale (not built by this for these sources) runs this in a child process
+(``--progress``) and loads each stage once the child has compiled it (``service.app.Warmup``).
 """
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import fcntl
 import hashlib
 import importlib
+import os
 import re
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -161,12 +168,47 @@ def stamp(digest: str, directories) -> None:
             (directory / STAMP).write_text(digest + "\n")
 
 
-def main() -> None:
-    digest, stale = stale_caches()
-    if removed := remove_stale(stale):
-        print(f"kernel sources changed: {removed} cached kernel files removed", flush=True)
-    seconds = compile_all()
-    stamp(digest, stale)
+#: What ``--progress`` prints after each stage, with the stage's name (``service.app.Warmup``).
+PROGRESS = "stage done: "
+
+
+@contextlib.contextmanager
+def _one_at_a_time() -> Iterator[None]:
+    """Held while compiling: two of these (the uvicorn workers of one server starting together
+    on a stale cache) would compile the same kernels twice and remove each other's files. A
+    file lock named after this checkout and its cache; without a writable temporary folder,
+    no lock."""
+    key = f"{Path(__file__).resolve()}\0{os.environ.get('NUMBA_CACHE_DIR', '')}"
+    name = hashlib.sha256(key.encode()).hexdigest()[:16]
+    try:
+        lock = open(Path(tempfile.gettempdir()) / f"asrs-precompile-{name}.lock", "a")
+    except OSError:
+        yield
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m service.precompile",
+        description="Compile every numba kernel of the service into numba's on-disk cache.",
+    )
+    parser.add_argument(
+        "--progress", action="store_true", help=f"print '{PROGRESS}NAME' after each stage"
+    )
+    args = parser.parse_args(argv)
+    with _one_at_a_time():
+        digest, stale = stale_caches()
+        if removed := remove_stale(stale):
+            print(f"kernel sources changed: {removed} cached kernel files removed", flush=True)
+        seconds = {}
+        for name, stage in STAGES:
+            seconds.update(compile_all([(name, stage)]))
+            if args.progress:
+                print(PROGRESS + name, flush=True)
+        stamp(digest, stale)
     figures = ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items())
     print(f"numba kernels compiled or loaded from the cache: {figures}", flush=True)
 

@@ -142,3 +142,55 @@ def test_bound_beyond_loopback_without_a_key_it_warns_and_with_a_key_it_does_not
     local = Server(tmp_path / "local.log")
     assert local.stop() == 0
     assert "without ASRS_API_KEY" not in local.log.read_text()
+
+
+def compiling_child(pid: int) -> int | None:
+    """The ``python -m service.precompile`` child of ``pid``, if one runs."""
+    for child in children(pid):
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"service.precompile" in cmdline:
+            return child
+    return None
+
+
+@pytest.mark.slow
+def test_with_an_empty_kernel_cache_a_child_compiles_and_a_sigterm_stops_both_within_2_s(
+    tmp_path,
+):
+    """numba's compiler holds the GIL for seconds: the warm-up compiles in a child process and
+    the server loads each stage from the cache once the child has it (service.app.Warmup)."""
+    cache = tmp_path / "numba-cache"  # empty: every kernel is compiled
+    server = Server(tmp_path / "service.log", ASRS_WARMUP="true", NUMBA_CACHE_DIR=str(cache))
+    try:
+        wait_for(lambda: compiling_child(server.proc.pid), 60, "the compiling child")
+        child = compiling_child(server.proc.pid)
+
+        def ready() -> bool:
+            return httpx.get(server.base + "/ready", timeout=10).status_code == 200
+
+        wait_for(ready, 600, "/ready: the GJK kernels compiled by the child, loaded here")
+        pair = {
+            "a": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0, 0]},
+            "b": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [2, 0, 0]},
+        }
+        r = httpx.post(server.base + "/distance", json=pair, timeout=60)
+        assert r.status_code == 200 and abs(r.json()["distance"] - 1.0) < 1e-9, r.text
+        # the rest of the stages (tens of seconds of compilation) are still in the child
+        assert compiling_child(server.proc.pid) == child
+    except BaseException:
+        server.stop()
+        raise
+    server.proc.send_signal(signal.SIGTERM)  # the server alone: it stops its child itself
+    try:
+        code = server.proc.wait(IDLE_STOP)
+    finally:
+        if server.proc.poll() is None:
+            os.killpg(server.proc.pid, signal.SIGKILL)
+    assert code == 0
+    wait_for(lambda: not Path(f"/proc/{child}").exists(), 10, "the compiling child gone")
+    log = server.log.read_text()
+    assert f"compiling the kernels in process {child}" in log, log[-3000:]
+    assert "Traceback" not in log, log[-3000:]

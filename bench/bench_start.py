@@ -66,9 +66,8 @@ def env_with(cache: Path, **extra: str) -> dict[str, str]:
 
 
 def precompile(cache: Path) -> dict[str, float]:
-    code = (
-        "import json; from service import precompile; print(json.dumps(precompile.compile_all()))"
-    )
+    # what the install runs (``python -m service.precompile``): the stages, and the cache stamped
+    code = "import json; from service import precompile; print(json.dumps(precompile.build()))"
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=ROOT, env=env_with(cache), capture_output=True,
         text=True, check=True, timeout=900,

@@ -3,13 +3,13 @@
 ``python -m service.precompile`` runs at install time (the Makefile's ``.venv/.compiled`` stamp,
 the Dockerfile's build step), so that a server started afterwards loads machine code in about
 a second or two instead of compiling it for a minute. Measured on a 2-core machine
-(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 56-80 s in all
-over two runs (GJK and scene kernels 21-29 s, planners 16-25 s, cycle analytics 8-11 s, sweep
-11-14 s, renderer 1 s); from the cache 1.3 s.
+(docs/benchmarks.md, "First start", bench/bench_start.py): with an empty cache 56-86 s in all
+over four runs (GJK and scene kernels 21-32 s, planners 16-26 s, cycle analytics 8-14 s, sweep
+11-14 s, renderer 1 s); from the cache 0.4-2 s.
 
 The kernels are ``@njit(cache=True)``: numba keys each cached entry on its source file's path,
 size and modification time and on the CPU, so an edited source or another machine recompiles
-(the service then compiles in its background warm-up, ``service.app.Warmup``). The cache lives
+(the service's warm-up then runs this in a child process, ``service.app.Warmup``). The cache lives
 next to the sources (``__pycache__``) unless ``NUMBA_CACHE_DIR`` says otherwise; whatever runs
 this must see the same ``NUMBA_CACHE_DIR`` as the server (the Docker image sets it in ``ENV``).
 numba does not notice a change in a kernel's callee in another file, so this removes every
@@ -190,6 +190,22 @@ def _one_at_a_time() -> Iterator[None]:
         yield
 
 
+def build(report: Callable[[str], None] | None = None) -> dict[str, float]:
+    """What the install runs: remove a stale cache's kernels, compile or load every stage,
+    stamp the cache; seconds per stage. ``report(name)`` after each stage."""
+    with _one_at_a_time():
+        digest, stale = stale_caches()
+        if removed := remove_stale(stale):
+            print(f"kernel sources changed: {removed} cached kernel files removed", flush=True)
+        seconds = {}
+        for name, stage in STAGES:
+            seconds.update(compile_all([(name, stage)]))
+            if report is not None:
+                report(name)
+        stamp(digest, stale)
+    return seconds
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m service.precompile",
@@ -199,16 +215,7 @@ def main(argv: list[str] | None = None) -> None:
         "--progress", action="store_true", help=f"print '{PROGRESS}NAME' after each stage"
     )
     args = parser.parse_args(argv)
-    with _one_at_a_time():
-        digest, stale = stale_caches()
-        if removed := remove_stale(stale):
-            print(f"kernel sources changed: {removed} cached kernel files removed", flush=True)
-        seconds = {}
-        for name, stage in STAGES:
-            seconds.update(compile_all([(name, stage)]))
-            if args.progress:
-                print(PROGRESS + name, flush=True)
-        stamp(digest, stale)
+    seconds = build((lambda name: print(PROGRESS + name, flush=True)) if args.progress else None)
     figures = ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items())
     print(f"numba kernels compiled or loaded from the cache: {figures}", flush=True)
 

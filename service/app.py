@@ -13,7 +13,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
@@ -103,11 +103,10 @@ class Warmup:
         from service import precompile
 
         started = time.perf_counter()
-        (first, _), *rest = precompile.STAGES
-        stages = dict(precompile.STAGES)
+        first, *rest = precompile.STAGES
         try:
             compiled = self._compile_in_child() if _stale_cache() else None
-            self._load(first, stages, compiled)
+            self._load(first, compiled)
             self.seconds = time.perf_counter() - started
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why
             log.exception("GJK warm-up failed")
@@ -119,8 +118,8 @@ class Warmup:
         # then the rest (until the planners' kernels are in, state-to-state plans go to the
         # thread pool: core.motion.state_to_state.kernels_ready)
         try:
-            for name, _ in rest:
-                self._load(name, stages, compiled)
+            for stage in rest:
+                self._load(stage, compiled)
         except Exception:  # the requests compile what they need themselves, later
             log.exception("warming the planners, the sweep or the renderer failed")
         for _ in compiled or ():  # the child's last lines, and its exit status
@@ -129,16 +128,17 @@ class Warmup:
         # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
         gc.freeze()
 
-    def _load(self, name: str, stages: dict, compiled: Iterator[str] | None) -> None:
-        """Stage ``name`` in this process, once the child (if any) has compiled it: loaded from
-        the cache, or compiled here if the child failed or was stopped."""
+    def _load(self, stage: tuple[str, Callable[[], None]], compiled: Iterator[str] | None) -> None:
+        """A ``precompile.STAGES`` entry run in this process once the child (if any) has
+        compiled it: loaded from the cache, or compiled here if the child failed."""
+        name, run = stage
         if compiled is not None:
             for done in compiled:  # the child compiles the stages in order
                 if done == name:
                     break
         if self._stopping.is_set():
             return
-        stages[name]()
+        run()
 
     def _compile_in_child(self) -> Iterator[str]:
         """Start ``python -m service.precompile --progress``; the names of the stages it has

@@ -35,6 +35,17 @@ def gauge(server: Server, name: str) -> float:
     return -1.0
 
 
+def exit_status(server: Server, timeout: float) -> int | None:
+    """The server's exit status within ``timeout`` s of a stop signal; None if it was still
+    running then (its process group is killed)."""
+    try:
+        return server.proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(server.proc.pid, signal.SIGKILL)
+        server.proc.wait(10)
+        return None
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_sigterm_to_the_process_group_stops_an_idle_service_within_2_s_with_status_0(
@@ -54,12 +65,7 @@ def test_sigterm_to_the_process_group_stops_an_idle_service_within_2_s_with_stat
         raise
     # what systemd's default stop and `docker stop` of a shell-wrapped process do
     os.killpg(server.proc.pid, signal.SIGTERM)
-    try:
-        code = server.proc.wait(IDLE_STOP)
-    finally:
-        if server.proc.poll() is None:
-            os.killpg(server.proc.pid, signal.SIGKILL)
-    assert code == 0
+    assert exit_status(server, IDLE_STOP) == 0
     # no orphan: the render workers and uvicorn's workers (and multiprocessing's resource
     # tracker, which leaves when its pipe closes) go with it
     wait_for(lambda: not any(Path(f"/proc/{pid}").exists() for pid in family), 10, "no child left")
@@ -97,11 +103,9 @@ def test_sigterm_under_load_stops_within_docker_stops_grace_with_status_0(tmp_pa
         raise
     os.killpg(server.proc.pid, signal.SIGTERM)  # busy: requests in flight, rows being drawn
     try:
-        code = server.proc.wait(DOCKER_GRACE)
+        code = exit_status(server, DOCKER_GRACE)
     finally:
         done.set()
-        if server.proc.poll() is None:
-            os.killpg(server.proc.pid, signal.SIGKILL)
     assert code == 0
     assert answered and set(answered) == {200}, sorted(set(answered))
     log = server.log.read_text()
@@ -184,12 +188,7 @@ def test_with_an_empty_kernel_cache_a_child_compiles_and_a_sigterm_stops_both_wi
         server.stop()
         raise
     server.proc.send_signal(signal.SIGTERM)  # the server alone: it stops its child itself
-    try:
-        code = server.proc.wait(IDLE_STOP)
-    finally:
-        if server.proc.poll() is None:
-            os.killpg(server.proc.pid, signal.SIGKILL)
-    assert code == 0
+    assert exit_status(server, IDLE_STOP) == 0
     wait_for(lambda: not Path(f"/proc/{child}").exists(), 10, "the compiling child gone")
     log = server.log.read_text()
     assert f"compiling the kernels in process {child}" in log, log[-3000:]

@@ -191,6 +191,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             app.state.warmup.stop()
+            await app.state.recorder.close_loop()
             app.state.recorder.stop()
 
     app = FastAPI(

@@ -1,10 +1,18 @@
 """Group commit: the rows of concurrent requests committed together.
 
-For a store whose commit waits for the disk or the network (PostgreSQL; SQLite with
-``synchronous = FULL``), a request hands its row to the :class:`Committer` thread and awaits
-its future; the thread commits everything that arrived while the previous transaction was in
-flight, in one transaction. Under load, a few commits (round trips, log flushes) serve many
-requests; with one request at a time, a batch is that one row.
+On PostgreSQL, each event loop has an :class:`AsyncCommitter`: one connection of its own,
+driven by the loop (psycopg's asyncio connection), and one ``COPY`` for the rows that came in
+while the previous one was in flight. It replaced a committer thread, which handed the GIL to
+and from the loop at every round trip, and whose batches each took a connection from the pool,
+checked it with a query, and opened and committed a transaction around pipelined inserts:
+batches of 8 rows cost 59 us of the client's CPU and 67 us of the server's per row that way,
+33 and 47 us as one ``COPY`` (measured alone, one connection, PostgreSQL 15).
+
+For SQLite with ``synchronous = FULL`` (its commit waits for the disk), a request hands its
+row to the :class:`Committer` thread and awaits its future; the thread commits everything that
+arrived while the previous transaction was in flight, in one transaction. Either way, under
+load a few commits (round trips, log flushes) serve many requests; with one request at a time,
+a batch is that one row.
 
 An embedded store that does not wait for the disk (SQLite, ``synchronous = NORMAL``) commits on
 the event loop instead (:class:`LoopCommitter`), tens of microseconds, less than a hop to a
@@ -25,6 +33,7 @@ import logging
 import threading
 import time
 from collections import deque
+from collections.abc import Awaitable, Callable
 
 from service.recording.rows import StoreError
 from service.recording.store import Store
@@ -37,6 +46,72 @@ BATCH_BYTES = 8 * 1024 * 1024
 
 #: (id, endpoint, created_ns, request, response, correlation_id)
 Row = tuple[str, str, int, bytes, bytes, str | None]
+
+
+def _take(queue: deque) -> list:
+    """The next batch of ``(row, future)`` items: at most :data:`BATCH_ROWS` and about
+    :data:`BATCH_BYTES` of bodies."""
+    batch, size = [], 0
+    while queue and len(batch) < BATCH_ROWS and size < BATCH_BYTES:
+        item = queue.popleft()
+        batch.append(item)
+        size += len(item[0][3]) + len(item[0][4])
+    return batch
+
+
+def _settle(batch: list[tuple[Row, asyncio.Future]], exc: BaseException | None) -> None:
+    for _, future in batch:
+        if future.done():  # its request was cancelled (the client left): the row stays
+            continue
+        if exc is None:
+            future.set_result(None)
+        else:
+            future.set_exception(exc)
+
+
+class AsyncCommitter:
+    """Group commit on one event loop through an async ``insert(rows)`` (PostgreSQL's
+    :class:`~service.recording.postgres.AsyncInserter`): :meth:`commit` returns when the row
+    is committed, or raises the store's error. One batch is in flight at a time; the rows
+    handed in meanwhile are the next batch."""
+
+    def __init__(self, insert: Callable[[list[Row]], Awaitable[None]]) -> None:
+        self._insert = insert
+        self._batch: deque[tuple[Row, asyncio.Future]] = deque()
+        self._task: asyncio.Task | None = None
+
+    async def commit(self, row: Row) -> None:
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        self._batch.append((row, future))
+        if self._task is None:
+            self._task = loop.create_task(self._run())
+        await future
+
+    async def _run(self) -> None:
+        try:
+            while self._batch:
+                batch = _take(self._batch)
+                try:
+                    await self._insert([row for row, _ in batch])
+                except asyncio.CancelledError:  # the loop is closing
+                    _settle(batch, RuntimeError("the committer stopped"))
+                    raise
+                except Exception as exc:  # each request of the batch is answered "failed"
+                    _settle(batch, exc)
+                else:
+                    _settle(batch, None)
+        finally:
+            self._task = None
+
+    async def close(self) -> None:
+        """Wait for the batch in flight and what is queued, then close the inserter's
+        connection (if it has one)."""
+        while self._task is not None:
+            await asyncio.wait({self._task})
+        close = getattr(self._insert, "close", None)
+        if close is not None:
+            await close()
 
 
 class Committer:
@@ -64,12 +139,7 @@ class Committer:
         with self._ready:
             while not self._queue and not self._stopped:
                 self._ready.wait()
-            batch, size = [], 0
-            while self._queue and len(batch) < BATCH_ROWS and size < BATCH_BYTES:
-                item = self._queue.popleft()
-                batch.append(item)
-                size += len(item[0][3]) + len(item[0][4])
-            return batch
+            return _take(self._queue)
 
     def _run(self) -> None:
         while batch := self._take():
@@ -121,11 +191,7 @@ class LoopCommitter:
     def _flush(self, loop: asyncio.AbstractEventLoop) -> None:
         self._scheduled = False
         while self._batch:
-            batch, size = [], 0
-            while self._batch and len(batch) < BATCH_ROWS and size < BATCH_BYTES:
-                item = self._batch.popleft()
-                batch.append(item)
-                size += len(item[0][3]) + len(item[0][4])
+            batch = _take(self._batch)
             try:
                 committed = self.store.try_insert_many([row for row, _ in batch])
                 if not committed and self._locked_too_long():
@@ -149,10 +215,4 @@ class LoopCommitter:
 
     def _settle(self, batch: list[tuple[Row, asyncio.Future]], exc: Exception | None) -> None:
         self._locked_since, self._delay = None, LOCKED_RETRY_MIN
-        for _, future in batch:
-            if future.done():  # its request was cancelled (the client left): the row stays
-                continue
-            if exc is None:
-                future.set_result(None)
-            else:
-                future.set_exception(exc)
+        _settle(batch, exc)

@@ -5,11 +5,15 @@ behind a load balancer serves every recording, and render workers run wherever t
 reachable. Render workers claim rows with ``SELECT ... FOR UPDATE SKIP LOCKED`` (the standard
 work queue: concurrent claims skip each other's rows instead of waiting). Connections come from
 a pool (psycopg 3); a connection the server dropped is replaced by the pool's check, so the store
-recovers by itself when the database is back.
+recovers by itself when the database is back. The request path does not use the pool: each
+event loop commits its batches with ``COPY`` on a connection of its own (:class:`AsyncInserter`,
+driven by :class:`~service.recording.committer.AsyncCommitter`). The files and the bodies are
+compressed with lz4 (:data:`_COMPRESSED`).
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import re
 from collections.abc import Iterator, Sequence
@@ -19,13 +23,22 @@ import psycopg
 import psycopg_pool
 
 from service.recording.rows import Done, Row, StoreError
-from service.recording.store import INSERT_ROW, Store, insert_params
+from service.recording.store import INSERT_COLUMNS, INSERT_ROW, Store, insert_params
 
 #: [s] to open a connection, and the longest a statement may take: a database that does not
 #: answer fails the request's recording, not the request.
 CONNECT_TIMEOUT = 3
 STATEMENT_TIMEOUT_MS = 5_000
 POOL_MAX = 8
+
+#: [s] the longest a batch of the request path may take, the server's own timeout included
+#: (past it the connection is closed: a server that stopped answering fails its requests'
+#: recordings instead of holding their answers)
+INSERT_TIMEOUT = STATEMENT_TIMEOUT_MS / 1000 + 1.0
+#: The request path's batch: one ``COPY`` (one statement, so one implicit transaction: all of
+#: its rows or none), binary, types as :data:`~service.recording.schema.SCHEMA`'s.
+COPY_ROWS = f"COPY recordings ({INSERT_COLUMNS}) FROM STDIN (FORMAT BINARY)"
+_COPY_TYPES = ("text", "text", "int8", "bytea", "bytea", "int8", "text")
 
 _PLACEHOLDER = re.compile(r"\?")
 #: an arbitrary advisory lock key that serialises schema creation across replicas
@@ -34,6 +47,13 @@ _FILES = (
     "CREATE TABLE IF NOT EXISTS recording_files (id TEXT PRIMARY KEY"
     " REFERENCES recordings (id) ON DELETE CASCADE, rrd BYTEA NOT NULL)"
 )
+#: The columns PostgreSQL compresses when a value is over ~2 kB: the rendered files (100-200
+#: kB) and the bodies (a /plan's response). Its default method, pglz, took 4.0 ms of the
+#: server's CPU per /plan recording (173 kB to 104 kB), more than drawing it, at the priority
+#: of the requests; lz4 took 0.5 ms (to 80 kB). Without lz4 in the server (PostgreSQL < 14, or
+#: built without it) the files are stored uncompressed (0.8 ms, 181 kB) and the bodies keep
+#: pglz.
+_COMPRESSED = (("recording_files", "rrd"), ("recordings", "request"), ("recordings", "response"))
 
 
 class PostgresStore(Store):
@@ -44,6 +64,7 @@ class PostgresStore(Store):
 
     def __init__(self, url: str) -> None:
         self.url = _redact(url)
+        self._dsn = url
         self._sql: dict[str, str] = {}
         self.pool = psycopg_pool.ConnectionPool(
             url,
@@ -96,12 +117,35 @@ class PostgresStore(Store):
         except (psycopg.Error, psycopg_pool.PoolTimeout) as exc:
             raise StoreError(f"{self.url}: {type(exc).__name__}: {exc}".strip()) from exc
 
+    def async_inserter(self) -> AsyncInserter:
+        """The request path's inserter for the running event loop (one connection each)."""
+        return AsyncInserter(self._dsn, self.url)
+
     def _create(self) -> None:
         # replicas starting together would race on the catalog: one creates, the others wait
         with self._tx(write=True) as execute:
             execute("SELECT pg_advisory_xact_lock(?)", (_SCHEMA_LOCK,))
             self._create_in(execute)
             execute(_FILES)
+            self._compress(execute)
+
+    def _compress(self, execute: Any) -> None:
+        """lz4 on :data:`_COMPRESSED` (altered only where not yet: an ALTER TABLE waits for,
+        and then blocks, the other replicas' transactions on the table)."""
+        lz4 = execute(
+            "SELECT 1 FROM pg_settings WHERE name = 'default_toast_compression'"
+            " AND 'lz4' = ANY (enumvals)"
+        )
+        for table, column in _COMPRESSED:
+            ((compression, storage),) = execute(
+                "SELECT attcompression, attstorage FROM pg_attribute"
+                " WHERE attrelid = ?::regclass AND attname = ?",
+                (table, column),
+            )
+            if lz4 and compression != "l":
+                execute(f"ALTER TABLE {table} ALTER COLUMN {column} SET COMPRESSION lz4")
+            elif not lz4 and table == "recording_files" and storage != "e":
+                execute(f"ALTER TABLE {table} ALTER COLUMN {column} SET STORAGE EXTERNAL")
 
     def _columns(self, execute: Any, table: str) -> set[str]:
         found = execute(
@@ -133,6 +177,44 @@ class PostgresStore(Store):
         with self._tx(write=False) as execute:
             found = execute("SELECT rrd FROM recording_files WHERE id = ?", (row.id,))
         return bytes(found[0][0]) if found else None
+
+
+class AsyncInserter:
+    """Commits batches of rows with ``COPY`` on a connection of its own, driven by one event
+    loop (:class:`~service.recording.committer.AsyncCommitter`). The connection is opened at
+    the first batch and again after one failed (the server restarted, or a row was refused):
+    a database that comes back is written again by the next batch."""
+
+    def __init__(self, dsn: str, redacted: str) -> None:
+        self._dsn = dsn
+        self.url = redacted
+        self._conn: psycopg.AsyncConnection | None = None
+
+    async def __call__(self, rows: Sequence[tuple]) -> None:
+        try:
+            async with asyncio.timeout(INSERT_TIMEOUT):
+                if self._conn is None:
+                    self._conn = await psycopg.AsyncConnection.connect(
+                        self._dsn,
+                        autocommit=True,
+                        connect_timeout=CONNECT_TIMEOUT,
+                        options=f"-c statement_timeout={STATEMENT_TIMEOUT_MS}",
+                        application_name="asrs-motion",
+                    )
+                async with self._conn.cursor() as cur, cur.copy(COPY_ROWS) as copy:
+                    copy.set_types(_COPY_TYPES)
+                    for params in insert_params(rows):
+                        await copy.write_row(params)
+        except (psycopg.Error, TimeoutError) as exc:
+            await self.close()
+            why = "no answer in time" if isinstance(exc, TimeoutError) else exc
+            raise StoreError(f"{self.url}: {type(exc).__name__}: {why}".strip()) from exc
+
+    async def close(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            with contextlib.suppress(psycopg.Error, OSError):
+                await conn.close()
 
 
 def _why_not(url: str) -> str:

@@ -1,9 +1,9 @@
 """The service's side of the record: commit a row per request, serve recordings, keep it tidy.
 
 On the request path (:meth:`Recorder.record`), the request and response bodies become a
-pending row, committed before the answer (on the event loop for SQLite; through a group-commit
-thread, :mod:`service.recording.committer`, for a store whose commit waits for the network or
-the disk): from then on the answer's ``"kept"`` is a promise the
+pending row, committed before the answer (on the event loop, rows of concurrent requests
+together; through a group-commit thread for SQLite with ``synchronous = FULL``: see
+:mod:`service.recording.committer`): from then on the answer's ``"kept"`` is a promise the
 store keeps through a SIGKILL (SPEC §13). The commit is the request's only cost: the row is
 drawn later by a render worker (:mod:`service.recording.worker`), never by the request.
 ``"dropped"`` is answered only when the pending rows' bodies are over ``pending_max_bytes``
@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from service.metrics import Metrics, StoreCollector, multiprocess
-from service.recording.committer import Committer, LoopCommitter
+from service.recording.committer import AsyncCommitter, Committer, LoopCommitter
 from service.recording.pool import WorkerPool
 from service.recording.rows import Row, StoreError
 from service.recording.store import Store, open_store
@@ -115,7 +115,7 @@ class Recorder:
         except StoreError as exc:
             self._set_fault(f"cannot open the store: {exc}")
         else:
-            if self.store.blocking:
+            if self.store.blocking and self.store.async_inserter() is None:
                 self._committer = Committer(self.store)
             self._refresh()
 
@@ -139,8 +139,10 @@ class Recorder:
         ``correlation_id`` is the client's own id of the request, kept with the row.
 
         An embedded store commits on the event loop, the rows of one loop iteration together
-        (tens of microseconds: less than a hop to a thread); a store whose commit waits for the
-        disk or the network goes through the committer thread (``service.recording.committer``).
+        (tens of microseconds: less than a hop to a thread); PostgreSQL from the loop too, on
+        a connection of the loop's own, the rows that came in during the previous batch
+        together; SQLite with ``synchronous = FULL`` through the committer thread
+        (``service.recording.committer``).
         """
         refused = self._refuse(endpoint, len(request) + len(response))
         if refused is not None:
@@ -157,15 +159,26 @@ class Recorder:
             self.metrics.recordings_kept.labels(endpoint).inc()
         return "kept"
 
-    def _loop_committer(self) -> LoopCommitter:
+    def _loop_committer(self) -> LoopCommitter | AsyncCommitter:
         """The running loop's group commit (one per loop: a test client runs several)."""
         loop = asyncio.get_running_loop()
         committer = self._loop_committers.get(loop)
         if committer is None:
             store = self._require()
-            committer = LoopCommitter(store, store.locked_timeout)
+            inserter = store.async_inserter()
+            if inserter is not None:
+                committer = AsyncCommitter(inserter)
+            else:
+                committer = LoopCommitter(store, store.locked_timeout)
             self._loop_committers[loop] = committer
         return committer
+
+    async def close_loop(self) -> None:
+        """Close what the running loop's group commit holds (its connection): at shutdown,
+        from the loop, before :meth:`stop`."""
+        committer = self._loop_committers.pop(asyncio.get_running_loop(), None)
+        if isinstance(committer, AsyncCommitter):
+            await committer.close()
 
     def opt_out(self, endpoint: str) -> str:
         """A request whose client asked for no recording (``X-Record: false``): counted, no row."""

@@ -129,6 +129,12 @@ class Store:
         for params in insert_params(rows):
             execute(INSERT_ROW, params)
 
+    def async_inserter(self) -> Any:
+        """An ``async (rows) -> None`` committing rows from one event loop without blocking
+        it, for a store that has one (PostgreSQL); None: the loop commits through
+        :meth:`try_insert_many`, or through the committer thread if the store is ``blocking``."""
+        return None
+
     def try_insert_many(self, rows: Sequence[tuple]) -> bool:
         """:meth:`insert_many` without waiting for another writer's lock: ``False`` (nothing
         written) while one holds it. Here it waits, as :meth:`insert_many` does: a ``blocking``
@@ -383,10 +389,8 @@ def _bytes(value: Any) -> Any:
     return bytes(value) if isinstance(value, memoryview) else value
 
 
-INSERT_ROW = (
-    "INSERT INTO recordings (id, endpoint, created_ns, request, response, body_bytes,"
-    " correlation_id) VALUES (?, ?, ?, ?, ?, ?, ?)"
-)
+INSERT_COLUMNS = "id, endpoint, created_ns, request, response, body_bytes, correlation_id"
+INSERT_ROW = f"INSERT INTO recordings ({INSERT_COLUMNS}) VALUES (?, ?, ?, ?, ?, ?, ?)"
 
 
 def insert_params(rows: Sequence[tuple]) -> list[tuple]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gc
 import logging
+import os
 import subprocess
 import sys
 import threading
@@ -149,7 +150,14 @@ class Warmup:
             if self._stopping.is_set():
                 return iter(())
             self._child = child = subprocess.Popen(
-                [sys.executable, "-m", "service.precompile", "--progress"],
+                [
+                    sys.executable,
+                    "-m",
+                    "service.precompile",
+                    "--progress",
+                    "--parent",
+                    str(os.getpid()),
+                ],
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 text=True,

@@ -4,6 +4,7 @@ from the children, the warning when it is open to the network without a key."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -193,3 +194,30 @@ def test_with_an_empty_kernel_cache_a_child_compiles_and_a_sigterm_stops_both_wi
     log = server.log.read_text()
     assert f"compiling the kernels in process {child}" in log, log[-3000:]
     assert "Traceback" not in log, log[-3000:]
+
+
+@pytest.mark.slow
+def test_a_sigkilled_server_takes_its_compiling_child_along(tmp_path):
+    """SIGKILL gives the server no chance to stop its child: the kernel's parent-death
+    signal does (``precompile --parent``); the child would otherwise compile for a minute."""
+    cache = tmp_path / "numba-cache"  # empty: every kernel is compiled
+    server = Server(tmp_path / "service.log", ASRS_WARMUP="true", NUMBA_CACHE_DIR=str(cache))
+    try:
+        wait_for(lambda: compiling_child(server.proc.pid), 60, "the compiling child")
+        child = compiling_child(server.proc.pid)
+        server.proc.send_signal(signal.SIGKILL)  # the server alone, not its process group
+        assert server.proc.wait(10) == -signal.SIGKILL
+        wait_for(lambda: not _alive(child), 10, "the compiling child gone with its server")
+    finally:
+        with contextlib.suppress(ProcessLookupError):  # whatever is left of the group
+            os.killpg(server.proc.pid, signal.SIGKILL)
+        server.proc.wait(10)
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` runs (a zombie, dead but not yet reaped by init, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

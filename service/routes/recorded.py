@@ -137,6 +137,19 @@ class RecordedRoute(APIRoute):
 router = APIRouter(route_class=RecordedRoute)
 
 
+def compute(endpoint: Endpoint, body: Any, warehouse: Any) -> Any:
+    """``endpoint.compute``, once more when numba refused to compile because the warm-up had
+    just finished: a request that waited for numba's compiler lock while the warm-up compiled
+    a kernel it needs finds compilation disabled (numba checks that before it looks for the
+    now compiled kernel) and gets ``RuntimeError``; the second call uses the kernel."""
+    try:
+        return endpoint.compute(body, warehouse)
+    except RuntimeError as exc:
+        if str(exc) != "compilation disabled":
+            raise
+        return endpoint.compute(body, warehouse)
+
+
 def _route(endpoint: Endpoint) -> None:
     async def handler(
         body: Annotated[endpoint.request, Body(openapi_examples=endpoint.examples)],
@@ -148,11 +161,11 @@ def _route(endpoint: Endpoint) -> None:
         recorder = request.app.state.recorder
         warehouse = request.app.state.warehouse
         if endpoint.inline(body):
-            out = endpoint.compute(body, warehouse)
+            out = compute(endpoint, body, warehouse)
             return await record_and_respond(
                 request, recorder, endpoint.name, body, out, record=record
             )
-        out = await run_in_threadpool(endpoint.compute, body, warehouse)
+        out = await run_in_threadpool(compute, endpoint, body, warehouse)
         return await record_and_respond(
             request, recorder, endpoint.name, body, out, offload=True, record=record
         )

@@ -92,17 +92,21 @@ def ensure_wrk() -> str:
 
 
 class Service:
-    """``python -m service.serve`` with these settings, on a free port."""
+    """``python -m service.serve`` with these settings, on a free port; its log (warnings and
+    uvicorn's own lines) in a file, printed should the bench fail (:data:`LOGS`)."""
 
     def __init__(self, **env: str) -> None:
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         full = {k: v for k, v in os.environ.items() if not k.startswith("ASRS_")}
         full.update(ASRS_WARMUP="false", PORT=str(self.port), ASRS_LOG_LEVEL="warning", **env)
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "service.serve"], cwd=ROOT, env=full,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-        )  # fmt: skip
+        log = Path(tempfile.mkstemp(prefix=f"bench-service-{self.port}-", suffix=".log")[1])
+        LOGS.append(log)
+        with log.open("wb") as out:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "service.serve"], cwd=ROOT, env=full,
+                stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
+            )  # fmt: skip
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline:
             with contextlib.suppress(httpx.HTTPError):
@@ -397,6 +401,10 @@ def postgres(wrk_bin: str, tmp: Path) -> list[str]:
     return rows
 
 
+#: the services' log files of this run
+LOGS: list[Path] = []
+
+
 def main() -> None:
     wrk_bin = ensure_wrk()
     tmp = Path(tempfile.mkdtemp(prefix="bench-recording-"))
@@ -404,8 +412,14 @@ def main() -> None:
         sat_rows, figures = saturation(wrk_bin, tmp)
         lat = latency(tmp)
         pg_rows = postgres(wrk_bin, tmp)
+    except BaseException:
+        for log in LOGS:  # what the services said, for the failure's report
+            print(f"--- {log.name}:\n{log.read_text(errors='replace')[-2000:]}", file=sys.stderr)
+        raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        for log in LOGS:
+            log.unlink(missing_ok=True)
     print("## Recording: saturation, render throughput, latency, replicas on PostgreSQL\n")
     print(
         "`python -m service.serve` (what `make serve` runs) on loopback, recording on vs off, "

@@ -78,6 +78,7 @@ def main(argv: list[str]) -> int:
         now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
         if proc.returncode != 0:
             failed.append(script.name)
+            sys.stderr.write(proc.stderr)  # all of it here; its last lines in the section
             tail = "\n".join(proc.stderr.strip().splitlines()[-20:])
             body = f"## {script.name}: FAILED (exit {proc.returncode}), {now}\n\n```\n{tail}\n```\n"
         else:

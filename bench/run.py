@@ -72,7 +72,7 @@ def main(argv: list[str]) -> int:
         print(f"running {script.name} ...", file=sys.stderr, flush=True)
         started = time.perf_counter()
         proc = subprocess.run(
-            [sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, timeout=1800
+            [sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, timeout=3600
         )
         took = time.perf_counter() - started
         now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")

@@ -25,11 +25,8 @@ from service import precompile
 from service.app import create_app
 from service.settings import Settings
 
-_app = create_app(
-    Settings(
-        recordings_dir=tempfile.mkdtemp(prefix="asrs-fuzz-"), recording_enabled=False, warmup=False
-    )
-)
+_recordings = tempfile.TemporaryDirectory(prefix="asrs-fuzz-")  # removed at exit
+_app = create_app(Settings(recordings_dir=_recordings.name, recording_enabled=False, warmup=False))
 schema = schemathesis.openapi.from_asgi("/openapi.json", _app)
 
 

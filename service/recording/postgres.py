@@ -137,14 +137,17 @@ class PostgresStore(Store):
             " AND 'lz4' = ANY (enumvals)"
         )
         for table, column in _COMPRESSED:
-            ((compression, storage),) = execute(
-                "SELECT attcompression, attstorage FROM pg_attribute"
-                " WHERE attrelid = ?::regclass AND attname = ?",
+            if not lz4 and table != "recording_files":
+                continue
+            # attcompression exists from PostgreSQL 14 on, as lz4 does
+            what = "attcompression" if lz4 else "attstorage"
+            ((value,),) = execute(
+                f"SELECT {what} FROM pg_attribute WHERE attrelid = ?::regclass AND attname = ?",
                 (table, column),
             )
-            if lz4 and compression != "l":
+            if lz4 and value != "l":
                 execute(f"ALTER TABLE {table} ALTER COLUMN {column} SET COMPRESSION lz4")
-            elif not lz4 and table == "recording_files" and storage != "e":
+            elif not lz4 and value != "e":
                 execute(f"ALTER TABLE {table} ALTER COLUMN {column} SET STORAGE EXTERNAL")
 
     def _columns(self, execute: Any, table: str) -> set[str]:

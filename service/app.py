@@ -145,6 +145,7 @@ class Warmup:
         """Start ``python -m service.precompile --progress``; the names of the stages it has
         compiled, as it reports them (ends when the child exits)."""
         from service import precompile
+        from service.recording.children import child_env
 
         with self._lock:
             if self._stopping.is_set():
@@ -161,6 +162,7 @@ class Warmup:
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 text=True,
+                env=child_env(),
             )
         log.info("numba's cache is stale or empty: compiling the kernels in process %d", child.pid)
 

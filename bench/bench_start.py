@@ -8,9 +8,10 @@ Dockerfile's build step). This measures, side by side in one run, each in its ow
 1. **precompile**: ``python -m service.precompile`` with an empty cache (compiling), then again
    with the cache it wrote (loading), seconds per stage.
 2. **a server** (``python -m service.serve``, one worker, recording on, as ``make serve`` starts
-   it): seconds from the launch to ``/health``, to ``/ready``, and to the first answer of each
-   endpoint (all sent together as soon as ``/health`` answers), once with an empty cache and
-   once with the warmed cache.
+   it): seconds from the launch to ``/health``, to ``/ready``, to the first answer of each
+   endpoint (all sent together as soon as ``/health`` answers; with an empty cache computed by
+   the interpreter, ``service.interpreter``) and until every kernel is compiled, once with an
+   empty cache and once with the warmed cache.
 3. **SIGTERM during the warm-up** of an empty-cache server: seconds from the signal to exit.
 
 Prints a Markdown section (see bench/run.py). Takes about four minutes on 2 cores.
@@ -105,6 +106,16 @@ class Launch:
             time.sleep(0.05)
         raise RuntimeError(f"{path} not 200 within {limit} s")
 
+    def compiled(self, limit: float = 600.0) -> float:
+        """Seconds from the launch until ``/ready`` says every kernel is compiled: warm, and
+        the requests no longer interpreted (``service.interpreter``)."""
+        while self.since() < limit:
+            state = httpx.get(self.base + "/ready", timeout=10).json()
+            if state["warm"] and not state["interpreted"]:
+                return self.since()
+            time.sleep(0.2)
+        raise RuntimeError(f"the kernels not compiled within {limit} s")
+
     def stop(self) -> float:
         return stop(self.proc)
 
@@ -135,6 +146,8 @@ def serve(cache: Path, work: Path) -> dict[str, float]:
         figures = {"/health": server.until("/health")}
         figures.update(first_answers(server))
         figures["/ready"] = server.until("/ready")
+        figures["interpreted"] = httpx.get(server.base + "/ready", timeout=10).json()["interpreted"]
+        figures["compiled"] = server.compiled()
     finally:
         figures["stop"] = server.stop()
     return figures
@@ -169,6 +182,9 @@ def main() -> None:
     print("|---|---:|---:|---:|")
     print(f"| `/health` | {cold['/health']:.1f} | {warm['/health']:.1f} | |")
     print(f"| `/ready` | {cold['/ready']:.1f} | {warm['/ready']:.1f} | ≤ 15 |")
+    mode = {True: "interpreted", False: "compiled"}
+    print(f"| answers then | {mode[cold['interpreted']]} | {mode[warm['interpreted']]} | |")
+    print(f"| every kernel compiled | {cold['compiled']:.1f} | {warm['compiled']:.1f} | |")
     for name in FIRST:
         print(f"| first answer of `{name}` | {cold[name]:.1f} | {warm[name]:.1f} | ≤ 10 |")
     last_cold = max(cold[n] for n in FIRST)

@@ -27,6 +27,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
 
 from service.errors import HTTP_LEVEL_STATUSES, error_responses, install_error_handlers
+from service.interpreter import Interpreter
 from service.metrics import Metrics
 from service.middleware import RequestContext
 from service.openapi import document
@@ -44,8 +45,16 @@ _DOCS_ASSETS = Path(fastapi_offline.__file__).parent / "static"
 class Readiness(BaseModel):
     """``/ready``'s answer, 200 or 503 alike."""
 
-    ready: bool = Field(description="warm and the recorder able to keep recordings")
+    ready: bool = Field(
+        description="every endpoint answers (warm, or interpreted) and the recorder is able "
+        "to keep recordings"
+    )
     warm: bool = Field(description="the GJK kernels are compiled")
+    interpreted: bool = Field(
+        description="numba is still compiling the kernels (a stale or empty cache): the "
+        "answers are computed by their Python source in a helper process meanwhile, the "
+        "same numbers, slower"
+    )
     warmup_error: str | None = Field(description="why the warm-up failed, if it did")
     warmup_seconds: float | None = Field(description="[s] the warm-up's duration")
     recorder: dict[str, Any] = Field(description="the recorder's state: 'ok', 'faulted' (why)")
@@ -73,32 +82,52 @@ class Warmup:
     and each stage is loaded here once the child says it is in the cache: numba's compiler
     holds the GIL for seconds at a time, which in this process stalled the event loop (every
     request, and a SIGTERM's shutdown: 3 s) and kept the requests' own compilations from
-    running beside it on the other core. :meth:`stop` (the server is stopping) kills the child.
+    running beside it on the other core. Until every stage is loaded (about a minute and a
+    half on 2 cores) the requests are computed by :attr:`interpreter` (``service.interpreter``:
+    the kernels' Python source, in a helper process), so that every endpoint answers within
+    seconds of the start (before, the first /distance waited 37 s). :meth:`stop` (the server
+    is stopping) kills the child and the helper.
     """
 
     def __init__(self, enabled: bool) -> None:
         self.done = threading.Event()
         self.error: str | None = None
         self.seconds: float | None = None
+        #: computes the requests while the child compiles (``service.interpreter``), else None
+        self.interpreter: Interpreter | None = None
+        self._stale = False
         self._stopping = threading.Event()
         self._child: subprocess.Popen | None = None
         self._lock = threading.Lock()
         if not enabled:
             self.done.set()
 
+    @property
+    def stopping(self) -> bool:
+        return self._stopping.is_set()
+
     def start(self) -> None:
+        """Called by the lifespan before the first request: with a stale cache the interpreter
+        is there for it (spawned from this thread, which lives as long as the server)."""
         if self.done.is_set():
             return
+        self._stale = _stale_cache()
+        if self._stale:
+            self.interpreter = Interpreter()
+            self.interpreter.start()
         threading.Thread(target=self._run, name="gjk-warmup", daemon=True).start()
 
     def stop(self) -> None:
-        """Stop the warm-up: a compiling child is killed (numba writes each cache file whole)."""
+        """Stop the warm-up: a compiling child is killed (numba writes each cache file whole),
+        and the interpreter (its requests in flight fail: the server is stopping)."""
         with self._lock:
             self._stopping.set()
             child = self._child
         if child is not None and child.poll() is None:
             child.kill()
             child.wait()
+        if self.interpreter is not None:
+            self.interpreter.stop(wait=False)
 
     def _run(self) -> None:
         from service import precompile
@@ -106,7 +135,7 @@ class Warmup:
         started = time.perf_counter()
         first, *rest = precompile.STAGES
         try:
-            compiled = self._compile_in_child() if _stale_cache() else None
+            compiled = self._compile_in_child() if self._stale else None
             self._load(first, compiled)
             self.seconds = time.perf_counter() - started
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why
@@ -125,6 +154,12 @@ class Warmup:
             log.exception("warming the planners, the sweep or the renderer failed")
         for _ in compiled or ():  # the child's last lines, and its exit status
             pass
+        # every kernel is in: the requests are computed here from now on, the interpreter
+        # finishes those it has
+        interpreter, self.interpreter = self.interpreter, None
+        if interpreter is not None and not self._stopping.is_set():
+            interpreter.stop(wait=True)
+            log.info("every kernel compiled: requests are no longer interpreted")
         # what the warm-up built lives as long as the process: out of every later collection
         # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
         gc.freeze()
@@ -260,12 +295,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         | error_responses(500),
     )
     def ready(request: Request) -> JSONResponse:
-        """Readiness: GJK kernels compiled and the recorder able to write (no key needed)."""
+        """Readiness: the kernels compiled, or interpreted while numba compiles them, and the
+        recorder able to write (no key needed)."""
         warm = app.state.warmup
         rec_ok, rec_state = request.app.state.recorder.ready()
+        interpreter = warm.interpreter
+        interpreted = interpreter is not None and interpreter.ready
+        answers = warm.error is None and (warm.done.is_set() or interpreted)
         body = {
-            "ready": warm.done.is_set() and rec_ok,
+            "ready": answers and rec_ok,
             "warm": warm.done.is_set(),
+            "interpreted": interpreted,
             "warmup_error": warm.error,
             "warmup_seconds": warm.seconds,
             "recorder": rec_state,

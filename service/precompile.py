@@ -26,13 +26,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import fcntl
 import hashlib
 import importlib
 import os
 import re
-import signal
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -40,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 from numba.core.registry import CPUDispatcher as Dispatcher
+
+from service.recording.children import die_with
 
 
 def gjk() -> None:
@@ -208,25 +208,6 @@ def build(report: Callable[[str], None] | None = None) -> dict[str, float]:
     return seconds
 
 
-#: prctl's option asking for a signal when the parent dies (linux/prctl.h)
-_PR_SET_PDEATHSIG = 1
-
-
-def _die_with(parent: int) -> None:
-    """Be killed when ``parent`` (the server that started this) dies, even by SIGKILL, so that
-    no compiler outlives its server: Linux's parent-death signal (sent when the thread that
-    started this ends: the server's warm-up thread, which waits for this to finish). Elsewhere
-    nothing: the server's stop kills this (``service.app.Warmup.stop``)."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
-            return
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # it died before the signal was asked for
-        os._exit(1)
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m service.precompile",
@@ -238,7 +219,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--parent", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.parent is not None:
-        _die_with(args.parent)
+        # no compiler outlives its server (the warm-up thread that started it, precisely)
+        die_with(args.parent)
     seconds = build((lambda name: print(PROGRESS + name, flush=True)) if args.progress else None)
     figures = ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items())
     print(f"numba kernels compiled or loaded from the cache: {figures}", flush=True)

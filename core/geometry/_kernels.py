@@ -424,8 +424,9 @@ def support_world(row, verts, dx, dy, dz):
 # boundary costs more than the support itself: the row tuple is copied and the vertex array
 # reference-counted at every call). Only there: inlined at each of the six call sites in
 # gjk and epa as well, the kernels took twice as long to compile (44 vs 22 s with an empty
-# cache) and ran no faster (bench_distance: every row within its noise).
-_support_local_inl = njit(inline="always", **_JIT)(support_local.py_func)
+# cache) and ran no faster (bench_distance: every row within its noise). (With numba's JIT
+# disabled, NUMBA_DISABLE_JIT=1 as in service.interpreter, njit returns the function itself.)
+_support_local_inl = njit(inline="always", **_JIT)(getattr(support_local, "py_func", support_local))
 
 
 @njit(**_JIT)

@@ -167,9 +167,10 @@ def kernels_ready() -> bool:
     They are numba functions with ``cache=True``: the first plan that needs them compiles them
     (tens of seconds for the third order on a machine without numba's on-disk cache) or loads
     them (a fraction of a second); a caller that must not stall can plan elsewhere until then.
+    With numba's JIT disabled (``NUMBA_DISABLE_JIT=1``) they are plain Python: always ready.
     """
     kernels = (evaluate_kernel, second_order.timings, third_order.timings)
-    return all(kernel.signatures for kernel in kernels)
+    return all(getattr(kernel, "signatures", True) for kernel in kernels)
 
 
 def _axis_factory(vmax: FloatArray, amax: FloatArray, jmax: FloatArray | None):

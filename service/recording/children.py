@@ -7,7 +7,9 @@ them).
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -38,3 +40,22 @@ def spawn(module: str, *args: str, env: dict[str, str] | None = None, **popen: A
         process_group=0,
         **popen,
     )
+
+
+#: prctl's option asking for a signal when the parent dies (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with(parent: int) -> None:
+    """Be killed when ``parent`` (the server that started this) dies, even by SIGKILL: Linux's
+    parent-death signal, sent when the *thread* that started this child ends (so the caller
+    starts it from a thread that lives as long as the child should). Elsewhere nothing: the
+    server's stop kills its children itself."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+            return
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # it died before the signal was asked for
+        os._exit(1)

@@ -27,8 +27,11 @@ log = logging.getLogger("asrs_motion.pool")
 WATCH_PERIOD = 0.5
 #: [s] the least time between two starts of one worker slot.
 RESTART_DELAY = 2.0
-#: [s] at stop, how long children may take to finish their batch before they are killed.
-STOP_TIMEOUT = 5.0
+#: [s] at stop, how long children may take to finish their batch before they are killed. Short:
+#: a server stops within 2 s of its SIGTERM at any time (a worker still starting, at idle
+#: priority behind a compiling numba, took 3 s to finish a batch), and a killed worker loses
+#: nothing (the rows it held are claimed again when their lease expires, or drawn on demand).
+STOP_TIMEOUT = 1.0
 
 
 class WorkerPool:
@@ -108,7 +111,7 @@ class WorkerPool:
                 proc.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 log.warning(
-                    "render worker %d did not stop in %.0f s; killing it", proc.pid, timeout
+                    "render worker %d did not stop in %.1f s; killing it", proc.pid, timeout
                 )
                 proc.kill()
                 proc.wait(5.0)

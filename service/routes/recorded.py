@@ -6,7 +6,8 @@ malformed JSON, invalid UTF-8, a 100,000-digit number or nesting 1,000 deep is a
 other violation, never FastAPI's 400), on the event loop when small and in the thread pool when
 large (a few at a time: a body of 10^6 bad numbers costs a second of validation), and its errors
 are reported as the first ``MAX_ERRORS`` and a count. Then it computes (on the event loop when
-``inline`` says it is cheap, else in the thread pool), commits the request's row and answers
+``inline`` says it is cheap, else in the thread pool; in the interpreter while numba compiles
+the kernels: ``service.interpreter``), commits the request's row and answers
 with the same bytes (``service.deps.record_and_respond``).
 
 Headers: ``X-Record: false`` answers without keeping a row (``"recording": "disabled"``,
@@ -32,6 +33,7 @@ from starlette.exceptions import HTTPException
 from service.deps import record_and_respond
 from service.endpoints import ENDPOINTS, Endpoint
 from service.errors import RequestInvalid, error_responses, first_errors, validation_detail
+from service.interpreter import BrokenProcessPool
 
 #: [bytes] bodies larger than this are validated in the thread pool
 LARGE_BODY = 64 * 1024
@@ -150,6 +152,23 @@ def compute(endpoint: Endpoint, body: Any, warehouse: Any) -> Any:
         return endpoint.compute(body, warehouse)
 
 
+async def interpreted(request: Request, endpoint: Endpoint, body: Any, warehouse: Any) -> Any:
+    """The answer computed by the interpreter while numba compiles the kernels (``Warmup``,
+    ``service.interpreter``), or None when there is none (the usual case): the helper is gone
+    because every kernel is in, or it died; then the caller computes here. A 503 when the
+    server is stopping (the helper is killed with the warm-up)."""
+    warmup = request.app.state.warmup
+    interpreter = warmup.interpreter
+    if interpreter is None:
+        return None
+    try:
+        return await interpreter.compute(endpoint.name, body, warehouse)
+    except BrokenProcessPool:
+        if warmup.stopping:
+            raise HTTPException(503, "the server is stopping: send the request again") from None
+        return None
+
+
 def _route(endpoint: Endpoint) -> None:
     async def handler(
         body: Annotated[endpoint.request, Body(openapi_examples=endpoint.examples)],
@@ -160,6 +179,10 @@ def _route(endpoint: Endpoint) -> None:
         record = wants_record(request)
         recorder = request.app.state.recorder
         warehouse = request.app.state.warehouse
+        if (out := await interpreted(request, endpoint, body, warehouse)) is not None:
+            return await record_and_respond(
+                request, recorder, endpoint.name, body, out, offload=True, record=record
+            )
         if endpoint.inline(body):
             out = compute(endpoint, body, warehouse)
             return await record_and_respond(

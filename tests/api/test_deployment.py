@@ -14,6 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from service.endpoints import ENDPOINTS
 from tests.pg import wait_for
 from tests.server import Server
 
@@ -161,53 +162,87 @@ def compiling_child(pid: int) -> int | None:
     return None
 
 
+def interpreter_child(pid: int) -> int | None:
+    """The interpreter's helper process of ``pid`` (a multiprocessing spawn), if one runs."""
+    for child in children(pid):
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline:
+            return child
+    return None
+
+
+#: every OpenAPI example of every endpoint: what a new user sends first
+EXAMPLES = [
+    (endpoint.path, example["value"])
+    for endpoint in ENDPOINTS.values()
+    for example in endpoint.examples.values()
+]
+
+
+def answer(response: httpx.Response) -> dict:
+    body = response.json()
+    assert response.status_code == 200, body
+    return {k: v for k, v in body.items() if k not in ("recording", "recording_id")}
+
+
 @pytest.mark.slow
-def test_with_an_empty_kernel_cache_a_child_compiles_and_a_sigterm_stops_both_within_2_s(
-    tmp_path,
+def test_with_an_empty_kernel_cache_every_endpoint_answers_interpreted_while_a_child_compiles(
+    tmp_path, client
 ):
     """numba's compiler holds the GIL for seconds: the warm-up compiles in a child process and
-    the server loads each stage from the cache once the child has it (service.app.Warmup)."""
+    the server loads each stage from the cache once the child has it (service.app.Warmup).
+    Meanwhile the requests are computed by the kernels' Python source in a helper process
+    (service.interpreter): ready in seconds, the compiled answers (``client``: this process's
+    compiled kernels). A SIGTERM stops the server, the child and the helper within 2 s."""
     cache = tmp_path / "numba-cache"  # empty: every kernel is compiled
     server = Server(tmp_path / "service.log", ASRS_WARMUP="true", NUMBA_CACHE_DIR=str(cache))
     try:
         wait_for(lambda: compiling_child(server.proc.pid), 60, "the compiling child")
         child = compiling_child(server.proc.pid)
 
-        def ready() -> bool:
-            return httpx.get(server.base + "/ready", timeout=10).status_code == 200
+        def readiness() -> dict:
+            return httpx.get(server.base + "/ready", timeout=10).json()
 
-        wait_for(ready, 600, "/ready: the GJK kernels compiled by the child, loaded here")
-        pair = {
-            "a": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0, 0]},
-            "b": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [2, 0, 0]},
-        }
-        r = httpx.post(server.base + "/distance", json=pair, timeout=60)
-        assert r.status_code == 200 and abs(r.json()["distance"] - 1.0) < 1e-9, r.text
-        # the rest of the stages (tens of seconds of compilation) are still in the child
-        assert compiling_child(server.proc.pid) == child
+        wait_for(lambda: readiness()["ready"], 120, "/ready: the interpreter up")
+        assert readiness()["interpreted"] and not readiness()["warm"]
+        helper = interpreter_child(server.proc.pid)
+        assert helper is not None
+        for path, body in EXAMPLES:
+            served = answer(httpx.post(server.base + path, json=body, timeout=120))
+            assert served == answer(client.post(path, json=body)), path
+        # all of them interpreted: the child compiles for over a minute, still at it
+        assert readiness()["interpreted"] and compiling_child(server.proc.pid) == child
     except BaseException:
         server.stop()
         raise
-    server.proc.send_signal(signal.SIGTERM)  # the server alone: it stops its child itself
+    server.proc.send_signal(signal.SIGTERM)  # the server alone: it stops its children itself
     assert exit_status(server, IDLE_STOP) == 0
-    wait_for(lambda: not Path(f"/proc/{child}").exists(), 10, "the compiling child gone")
+    for pid in (child, helper):
+        wait_for(lambda: not _alive(pid), 10, f"process {pid} gone")  # noqa: B023
     log = server.log.read_text()
     assert f"compiling the kernels in process {child}" in log, log[-3000:]
     assert "Traceback" not in log, log[-3000:]
 
 
 @pytest.mark.slow
-def test_a_sigkilled_server_takes_its_compiling_child_along(tmp_path):
-    """SIGKILL gives the server no chance to stop its child: the kernel's parent-death
-    signal does (``precompile --parent``); the child would otherwise compile for a minute."""
+def test_a_sigkilled_server_takes_its_compiling_child_and_its_interpreter_along(tmp_path):
+    """SIGKILL gives the server no chance to stop its children: the kernel's parent-death
+    signal does (``precompile --parent``, the interpreter's initializer); the child would
+    otherwise compile for a minute, the helper wait for work forever."""
     cache = tmp_path / "numba-cache"  # empty: every kernel is compiled
     server = Server(tmp_path / "service.log", ASRS_WARMUP="true", NUMBA_CACHE_DIR=str(cache))
     try:
         wait_for(lambda: compiling_child(server.proc.pid), 60, "the compiling child")
+        wait_for(lambda: interpreter_child(server.proc.pid), 60, "the interpreter's helper")
         child = compiling_child(server.proc.pid)
+        helper = interpreter_child(server.proc.pid)
         server.proc.send_signal(signal.SIGKILL)  # the server alone, not its process group
         assert server.proc.wait(10) == -signal.SIGKILL
         wait_for(lambda: not _alive(child), 10, "the compiling child gone with its server")
+        wait_for(lambda: not _alive(helper), 10, "the interpreter gone with its server")
     finally:
         with contextlib.suppress(ProcessLookupError):  # whatever is left of the group
             os.killpg(server.proc.pid, signal.SIGKILL)

@@ -156,10 +156,10 @@ class Warmup:
             pass
         # every kernel is in: the requests are computed here from now on, the interpreter
         # finishes those it has
-        interpreter, self.interpreter = self.interpreter, None
-        if interpreter is not None and not self._stopping.is_set():
+        if self.interpreter is not None and not self._stopping.is_set():  # else stop() kills it
+            interpreter, self.interpreter = self.interpreter, None
+            log.info("every kernel compiled: the requests are no longer interpreted")
             interpreter.stop(wait=True)
-            log.info("every kernel compiled: requests are no longer interpreted")
         # what the warm-up built lives as long as the process: out of every later collection
         # (a full collection walked ~64,000 of its objects: 25 ms; bench_http's profile)
         gc.freeze()

@@ -89,6 +89,11 @@ class Interpreter:
         self.started = self.call(_loaded)
 
     @property
+    def processes(self) -> list[multiprocessing.process.BaseProcess]:
+        """The helper processes started (one: a pool whose process died stays broken)."""
+        return list(self._context.processes)
+
+    @property
     def ready(self) -> bool:
         """Whether the helper is up and has imported the endpoints."""
         started = self.started

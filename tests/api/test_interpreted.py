@@ -20,6 +20,8 @@ from schemas.distance import DistanceRequest
 from schemas.plan import PlanRequest
 from service.endpoints import ENDPOINTS
 from service.interpreter import BrokenProcessPool, Interpreter
+from service.routes import recorded
+from service.routes.recorded import compute
 from service.warehouse import load_warehouse
 from tests.api.test_distance_scene_arrays import scene_request
 
@@ -136,3 +138,52 @@ def test_a_stopped_helper_refuses_new_calls() -> None:
     helper.stop(wait=False)
     with pytest.raises(BrokenProcessPool):
         helper.call(_jit_disabled)
+
+
+PAIR = {
+    "a": {"shape": {"kind": "sphere", "radius": 0.5}, "position": [0, 0, 0]},
+    "b": {"shape": {"kind": "box", "half_extents": [0.5, 0.25, 0.75]}, "position": [2, 0.3, 0.4]},
+}
+
+
+def test_a_route_answers_through_the_helper_and_here_once_it_is_gone(client, monkeypatch):
+    """The route computes in the helper while the warm-up has one; a helper that died leaves
+    the request to this process (the same answer), never an error."""
+    compiled = client.post("/distance", json=PAIR).json()
+    here: list[str] = []
+
+    def counted(endpoint, body, warehouse):
+        here.append(endpoint.name)
+        return compute(endpoint, body, warehouse)
+
+    monkeypatch.setattr(recorded, "compute", counted)
+    helper = Interpreter()
+    helper.start()
+    helper.started.result(timeout=120)
+    warmup = client.app.state.warmup
+    warmup.interpreter = helper
+    try:
+        (process,) = helper.processes
+        served = client.post("/distance", json=PAIR)
+        assert served.status_code == 200 and served.json()["distance"] == compiled["distance"]
+        assert here == []  # computed by the helper
+        process.kill()
+        process.join()
+        after = client.post("/distance", json=PAIR)
+        assert after.status_code == 200 and after.json()["distance"] == compiled["distance"]
+        assert here == ["distance"]  # computed here
+    finally:
+        warmup.interpreter = None
+        helper.stop(wait=False)
+
+
+def test_a_request_whose_helper_is_killed_by_the_stop_gets_a_503(client) -> None:
+    helper = Interpreter()
+    helper.start()
+    helper.started.result(timeout=120)
+    warmup = client.app.state.warmup
+    warmup.interpreter = helper
+    warmup.stop()  # what the lifespan's shutdown does: the helper killed
+    response = client.post("/distance", json=PAIR)
+    assert response.status_code == 503, response.text
+    assert "stopping" in response.json()["detail"][0]["msg"]

@@ -20,7 +20,6 @@ library, and the endpoints are imported inside the helper, after the switch.
 from __future__ import annotations
 
 import asyncio
-import logging
 import multiprocessing.context
 import os
 import sys
@@ -28,8 +27,6 @@ from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
-
-log = logging.getLogger("asrs_motion")
 
 __all__ = ["BrokenProcessPool", "Interpreter"]
 

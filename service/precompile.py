@@ -80,9 +80,9 @@ def sweep() -> None:
 
 def renderer() -> None:
     """The recording encoder's checksum (every rendered ``.rrd``)."""
-    from service.recording.render.rrd import _xxh32
+    from service.recording.xxh32 import xxh32
 
-    _xxh32(np.zeros(8, dtype=np.uint8), 0)
+    xxh32(np.zeros(8, dtype=np.uint8), 0)
 
 
 #: the stages in the order a server warms them: ``/ready`` after the first

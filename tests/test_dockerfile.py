@@ -142,7 +142,7 @@ def test_the_dockerfile_steps_build_a_service_that_is_healthy_and_stops_cleanly(
     # every kernel module compiled at build time into the image's cache, not at the first start
     cache = Path(env["NUMBA_CACHE_DIR"])
     modules = ("_kernels", "_sweep_kernels", "third_order_steps", "second_order", "_dual_kernel",
-               "axis_profile", "rrd")  # fmt: skip
+               "axis_profile", "xxh32")  # fmt: skip
     for module in modules:
         assert any(cache.rglob(f"{module}.*.nbi")), f"{module}'s kernels are not in {cache}"
     site = next((venv / "lib").glob("python3*/site-packages"))

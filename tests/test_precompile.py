@@ -49,7 +49,7 @@ def test_a_change_to_one_kernel_source_makes_every_kernel_cache_stale(tmp_path):
         "core/asrs/__pycache__",
         "core/geometry/__pycache__",
         "core/motion/__pycache__",
-        "service/recording/render/__pycache__",
+        "service/recording/__pycache__",
     }
     precompile.stamp(first["digest"], directories)
     assert probe(tmp_path)["stale"] == {}

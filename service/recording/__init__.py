@@ -11,5 +11,6 @@ One module, one responsibility:
   service.recording.worker``); ``pool``: the service's own workers, as child processes;
   ``children``: how a child process is started;
 - ``render``: the drawing of a recording from a row's validated models (the only Rerun user,
-  with ``live``, which streams finished recordings to a running viewer).
+  with ``live``, which streams finished recordings to a running viewer);
+- ``xxh32``: the checksum a recording's stream ends with, compiled.
 """

@@ -14,6 +14,7 @@ import pytest
 from service.recording.render import cleanup, components, layouts
 from service.recording.render import rrd as frames
 from service.recording.render.writer import PLACEHOLDER_ID, Writer
+from service.recording.xxh32 import xxh32
 from tests.recording import rrd
 
 RID = "0123456789abcdef0123456789abcdef"
@@ -141,4 +142,4 @@ def test_streams_of_two_encoder_versions_are_not_joined(recording, blueprint):
     ],
 )
 def test_xxh32_known_values(data, seed, digest):
-    assert int(frames._xxh32(np.frombuffer(data, dtype=np.uint8), seed)) == digest
+    assert int(xxh32(np.frombuffer(data, dtype=np.uint8), seed)) == digest

@@ -67,6 +67,13 @@ class Metrics:
             buckets=_LATENCY_BUCKETS,
             registry=r,
         )
+        self.interpreted = Counter(
+            "asrs_requests_interpreted",
+            "Requests computed by the kernels' Python source in a helper process while numba "
+            "compiled them (a start with a stale or empty cache: service.interpreter).",
+            ["endpoint"],
+            registry=r,
+        )
         self.recordings_kept = Counter(
             "asrs_recordings_kept",
             "Requests whose row was committed before the answer (the .rrd will exist).",

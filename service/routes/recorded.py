@@ -162,11 +162,14 @@ async def interpreted(request: Request, endpoint: Endpoint, body: Any, warehouse
     if interpreter is None:
         return None
     try:
-        return await interpreter.compute(endpoint.name, body, warehouse)
+        out = await interpreter.compute(endpoint.name, body, warehouse)
     except BrokenProcessPool:
         if warmup.stopping:
             raise HTTPException(503, "the server is stopping: send the request again") from None
         return None
+    if (metrics := request.app.state.metrics) is not None:
+        metrics.interpreted.labels(endpoint.name).inc()
+    return out
 
 
 def _route(endpoint: Endpoint) -> None:

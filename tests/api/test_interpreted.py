@@ -166,7 +166,10 @@ def test_a_route_answers_through_the_helper_and_here_once_it_is_gone(client, mon
         (process,) = helper.processes
         served = client.post("/distance", json=PAIR)
         assert served.status_code == 200 and served.json()["distance"] == compiled["distance"]
-        assert here == []  # computed by the helper
+        assert here == []  # computed by the helper, and counted
+        registry = client.app.state.metrics.registry
+        labels = {"endpoint": "distance"}
+        assert registry.get_sample_value("asrs_requests_interpreted_total", labels) == 1.0
         process.kill()
         process.join()
         after = client.post("/distance", json=PAIR)

@@ -308,10 +308,12 @@ def test_a_uvicorn_worker_killed_under_load_is_respawned_and_nothing_acknowledge
     try:
         wait_for(lambda: len(uvicorn_workers(service.proc.pid)) == 2, 60, "two uvicorn workers")
         victims: list[int] = []
+        held: list[int] = []
 
         def kill_the_busier() -> None:  # the one serving connections (it may be both)
             pids = uvicorn_workers(service.proc.pid)
             victims.append(max(pids, key=lambda p: connections_on(p, service.port)))
+            held.append(connections_on(victims[0], service.port))
             os.kill(victims[0], signal.SIGKILL)
 
         acked, states = asyncio.run(burst([service.base], 2000, at={600: kill_the_busier}))
@@ -323,7 +325,11 @@ def test_a_uvicorn_worker_killed_under_load_is_respawned_and_nothing_acknowledge
             "uvicorn to replace the killed worker",
         )  # fmt: skip
         assert set(states) <= {"kept", "no answer"} and states["kept"] == len(acked) >= 1000
-        assert states["no answer"] > 0  # the kill cut requests in flight
+        # the kill hit a worker holding the burst's connections; whether one of them had a
+        # request in flight at that instant is the scheduler's call (a client slower than the
+        # server often has none there: its next request goes to the survivor), so the requests
+        # cut ("no answer") may be none
+        assert held[0] > 0
         # and the service goes on answering and recording after the respawn
         more, more_states = asyncio.run(burst([service.base], 400))
         assert more_states == Counter(kept=400)

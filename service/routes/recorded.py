@@ -167,9 +167,16 @@ async def interpreted(request: Request, endpoint: Endpoint, body: Any, warehouse
         if warmup.stopping:
             raise HTTPException(503, "the server is stopping: send the request again") from None
         return None
+    except Exception:  # a domain error raised there: the answer is its computation's too
+        _count_interpreted(request, endpoint)
+        raise
+    _count_interpreted(request, endpoint)
+    return out
+
+
+def _count_interpreted(request: Request, endpoint: Endpoint) -> None:
     if (metrics := request.app.state.metrics) is not None:
         metrics.interpreted.labels(endpoint.name).inc()
-    return out
 
 
 def _route(endpoint: Endpoint) -> None:

@@ -170,6 +170,11 @@ def test_a_route_answers_through_the_helper_and_here_once_it_is_gone(client, mon
         registry = client.app.state.metrics.registry
         labels = {"endpoint": "distance"}
         assert registry.get_sample_value("asrs_requests_interpreted_total", labels) == 1.0
+        degenerate = {**PAIR, "b": {"shape": {"kind": "convex", "vertices": [[0, 0, 0]] * 2},
+                                    "linear": [[0, 0, 0]] * 3, "position": [1, 0, 0]}}  # fmt: skip
+        rejected = client.post("/distance", json=degenerate)  # a domain error, from the helper
+        assert rejected.status_code == 422 and here == [], rejected.text
+        assert registry.get_sample_value("asrs_requests_interpreted_total", labels) == 2.0
         process.kill()
         process.join()
         after = client.post("/distance", json=PAIR)

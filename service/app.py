@@ -95,7 +95,6 @@ class Warmup:
         self.seconds: float | None = None
         #: computes the requests while the child compiles (``service.interpreter``), else None
         self.interpreter: Interpreter | None = None
-        self._stale = False
         self._stopping = threading.Event()
         self._child: subprocess.Popen | None = None
         self._lock = threading.Lock()
@@ -111,11 +110,11 @@ class Warmup:
         is there for it (spawned from this thread, which lives as long as the server)."""
         if self.done.is_set():
             return
-        self._stale = _stale_cache()
-        if self._stale:
+        stale = _stale_cache()
+        if stale:
             self.interpreter = Interpreter()
             self.interpreter.start()
-        threading.Thread(target=self._run, name="gjk-warmup", daemon=True).start()
+        threading.Thread(target=self._run, args=(stale,), name="gjk-warmup", daemon=True).start()
 
     def stop(self) -> None:
         """Stop the warm-up: a compiling child is killed (numba writes each cache file whole),
@@ -129,13 +128,13 @@ class Warmup:
         if self.interpreter is not None:
             self.interpreter.stop(wait=False)
 
-    def _run(self) -> None:
+    def _run(self, stale: bool) -> None:
         from service import precompile
 
         started = time.perf_counter()
         first, *rest = precompile.STAGES
         try:
-            compiled = self._compile_in_child() if self._stale else None
+            compiled = self._compile_in_child() if stale else None
             self._load(first, compiled)
             self.seconds = time.perf_counter() - started
         except Exception as exc:  # a failed warm-up leaves the service not ready, and says why

@@ -150,28 +150,26 @@ def test_bound_beyond_loopback_without_a_key_it_warns_and_with_a_key_it_does_not
     assert "without ASRS_API_KEY" not in local.log.read_text()
 
 
-def compiling_child(pid: int) -> int | None:
-    """The ``python -m service.precompile`` child of ``pid``, if one runs."""
+def child_running(pid: int, argument: bytes) -> int | None:
+    """The child of ``pid`` with ``argument`` among its command-line arguments, if one runs."""
     for child in children(pid):
         try:
             cmdline = Path(f"/proc/{child}/cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"service.precompile" in cmdline:
+        if any(argument in arg for arg in cmdline):
             return child
     return None
+
+
+def compiling_child(pid: int) -> int | None:
+    """The ``python -m service.precompile`` child of ``pid``, if one runs."""
+    return child_running(pid, b"service.precompile")
 
 
 def interpreter_child(pid: int) -> int | None:
     """The interpreter's helper process of ``pid`` (a multiprocessing spawn), if one runs."""
-    for child in children(pid):
-        try:
-            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
-        except OSError:
-            continue
-        if b"spawn_main" in cmdline:
-            return child
-    return None
+    return child_running(pid, b"spawn_main")
 
 
 #: every OpenAPI example of every endpoint: what a new user sends first
